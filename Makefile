@@ -1,0 +1,31 @@
+# The two set-up commands of the README: `make lab` and `make test`.
+# Each creates or refreshes the virtual environment by itself.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN     = $(VENV)/bin
+
+.PHONY: lab test lint typecheck bench clean
+
+$(BIN)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $@
+
+lab: $(BIN)/.installed
+	$(BIN)/pendulab lab
+
+lint: $(BIN)/.installed
+	$(BIN)/ruff check src tests benchmarks
+
+typecheck: $(BIN)/.installed
+	$(BIN)/mypy src
+
+test: lint typecheck
+	$(BIN)/python -m pytest -n auto
+
+bench: $(BIN)/.installed
+	$(BIN)/python benchmarks/sim_speed.py
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
