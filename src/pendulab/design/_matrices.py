@@ -1,0 +1,292 @@
+"""Normalization and validation of the matrix inputs of the state-space design methods.
+
+One place checks what every method in :mod:`pendulab.design.lqr`, :mod:`~pendulab.design.tracking`,
+:mod:`~pendulab.design.lmi` and :mod:`~pendulab.design.discretize` needs: a square, finite state
+matrix ``A`` (n×n), an input matrix ``B`` with n rows, weights ``Q`` symmetric positive semidefinite
+and ``R`` symmetric positive definite, and — before any gain is computed — a controllable or
+stabilizable pair (Popov–Belevitch–Hautus test, so that an uncontrollable mode is named by its
+eigenvalue rather than hidden in the rank of an ill-conditioned controllability matrix).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pendulab.errors import DesignError, ShapeError, SpecificationError
+
+FloatArray = NDArray[np.float64]
+
+#: Relative tolerance of the symmetry, definiteness and PBH rank tests.
+RTOL = 1e-9
+
+
+def as_matrix(value: ArrayLike | Any, name: str, *, ndim: int = 2) -> FloatArray:
+    """Return ``value`` as a finite float array with exactly ``ndim`` dimensions (no reshaping).
+
+    Raises:
+        ShapeError: not convertible to a real array, or wrong number of dimensions.
+        SpecificationError: an entry is NaN or infinite.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name} must be a real array, got {value!r}") from exc
+    if arr.ndim != ndim:
+        raise ShapeError(f"{name} must be {ndim}-D, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise SpecificationError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def state_matrices(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Validate a pair (A, B): A n×n, B n×m with n ≥ 1, m ≥ 1, all finite.
+
+    Returns:
+        Copies of ``A`` (n×n) and ``B`` (n×m) as float arrays.
+
+    Raises:
+        ShapeError: A not square, B not 2-D or with a row count different from n.
+        SpecificationError: a non-finite entry.
+    """
+    a = as_matrix(A, "A")
+    if a.shape[0] != a.shape[1] or a.shape[0] == 0:
+        raise ShapeError(f"A must be square n×n with n ≥ 1, got shape {a.shape}")
+    b = as_matrix(B, "B")
+    if b.shape[0] != a.shape[0] or b.shape[1] == 0:
+        raise ShapeError(
+            f"B must have n = {a.shape[0]} rows (one per state) and at least one column, "
+            f"got shape {b.shape}"
+        )
+    return a.copy(), b.copy()
+
+
+def weight(value: ArrayLike, name: str, size: int, *, definite: bool) -> FloatArray:
+    """Validate a quadratic weight: size×size, symmetric, positive (semi)definite.
+
+    A scalar is accepted for ``size == 1`` and a 1-D array of length ``size`` is read as a
+    diagonal. Symmetry is checked to ``RTOL`` relative to the largest entry and the result is
+    symmetrized exactly.
+
+    Args:
+        value: the weight.
+        name: its name in messages (``"Q"``, ``"R"``).
+        size: required dimension.
+        definite: True → positive definite (R), False → positive semidefinite (Q).
+
+    Raises:
+        ShapeError: wrong size.
+        SpecificationError: not symmetric, or an eigenvalue below the allowed bound.
+    """
+    arr = np.asarray(value, dtype=float) if np.ndim(value) != 2 else as_matrix(value, name)
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    elif arr.ndim == 1:
+        arr = np.diag(arr)
+    if not np.all(np.isfinite(arr)):
+        raise SpecificationError(f"{name} must be finite, got {arr.tolist()}")
+    if arr.shape != (size, size):
+        raise ShapeError(f"{name} must be {size}×{size}, got shape {arr.shape}")
+    scale = max(1.0, float(np.max(np.abs(arr))))
+    if not np.allclose(arr, arr.T, rtol=0.0, atol=RTOL * scale):
+        raise SpecificationError(f"{name} must be symmetric, got {arr.tolist()}")
+    sym = 0.5 * (arr + arr.T)
+    eig = np.linalg.eigvalsh(sym)
+    if definite and eig[0] <= RTOL * scale:
+        raise SpecificationError(
+            f"{name} must be positive definite; its smallest eigenvalue is {eig[0]:.6g}"
+        )
+    if not definite and eig[0] < -RTOL * scale:
+        raise SpecificationError(
+            f"{name} must be positive semidefinite; its smallest eigenvalue is {eig[0]:.6g}"
+        )
+    return sym
+
+
+def _is_unstable(mu: complex, discrete: bool, scale: float) -> bool:
+    """Re λ ≥ 0 (continuous time) or |λ| ≥ 1 (discrete time), with a relative tolerance."""
+    if discrete:
+        return abs(mu) >= 1.0 - 1e-9
+    return mu.real >= -1e-9 * scale
+
+
+def _pbh_defects(
+    a: FloatArray, b: FloatArray, *, only_unstable: bool, discrete: bool = False
+) -> list[complex]:
+    """Eigenvalues λ of A at which rank [A − λI, B] < n (PBH test).
+
+    With ``only_unstable`` only the modes that are not asymptotically stable (Re λ ≥ 0, or
+    |λ| ≥ 1 when ``discrete``) are tested.
+    """
+    n = a.shape[0]
+    scale = max(1.0, float(np.linalg.norm(a, 2)), float(np.linalg.norm(b, 2)))
+    # Repeated eigenvalues come out of eig spread by up to eps**(1/k); cluster them first and
+    # test at the cluster mean so that a Jordan block is not mistaken for distinct modes.
+    lam = np.linalg.eigvals(a)
+    clusters: list[list[complex]] = []
+    for value in sorted(lam, key=lambda z: (z.real, z.imag)):
+        for cluster in clusters:
+            if abs(value - np.mean(cluster)) <= 1e-4 * scale:
+                cluster.append(complex(value))
+                break
+        else:
+            clusters.append([complex(value)])
+    defects = []
+    for cluster in clusters:
+        mu = complex(np.mean(cluster))
+        if only_unstable and not _is_unstable(mu, discrete, scale):
+            continue
+        mat = np.hstack([a - mu * np.eye(n), b.astype(complex)])
+        smin = np.linalg.svd(mat, compute_uv=False)[-1]
+        if smin <= 1e-8 * scale:
+            defects.append(mu)
+    return defects
+
+
+def require_controllable(a: FloatArray, b: FloatArray, what: str = "(A, B)") -> None:
+    """Raise :class:`DesignError` when the pair has an uncontrollable mode (PBH test).
+
+    Raises:
+        DesignError: naming the eigenvalues of the uncontrollable modes.
+    """
+    defects = _pbh_defects(a, b, only_unstable=False)
+    if defects:
+        modes = ", ".join(f"{z:.6g}" for z in defects)
+        raise DesignError(
+            f"the pair {what} is not controllable: mode(s) at λ = {modes} cannot be moved by "
+            "the input (rank [A − λI, B] < n); change the actuation or remove the mode"
+        )
+
+
+def require_stabilizable(
+    a: FloatArray, b: FloatArray, what: str = "(A, B)", *, discrete: bool = False
+) -> None:
+    """Raise :class:`DesignError` when a mode that is not stable is uncontrollable (PBH test).
+
+    Not stable means Re λ ≥ 0, or |λ| ≥ 1 for a discrete-time pair (``discrete=True``).
+    """
+    defects = _pbh_defects(a, b, only_unstable=True, discrete=discrete)
+    if defects:
+        modes = ", ".join(f"{z:.6g}" for z in defects)
+        region = "|λ| ≥ 1" if discrete else "Re λ ≥ 0"
+        raise DesignError(
+            f"the pair {what} is not stabilizable: mode(s) at λ = {modes} with {region} are "
+            "uncontrollable, so no state feedback can stabilize them"
+        )
+
+
+def require_detectable(a: FloatArray, q: FloatArray, *, discrete: bool = False) -> None:
+    """Raise :class:`DesignError` when a mode with Re λ ≥ 0 is unobservable through Q.
+
+    LQR needs (Q^{1/2}, A) detectable (dissertation eq. 46 asks for observability): a marginal
+    or unstable mode that the cost does not see makes the Riccati solution not stabilizing.
+    """
+    w, v = np.linalg.eigh(q)
+    root = (v * np.sqrt(np.clip(w, 0.0, None))) @ v.T
+    defects = _pbh_defects(a.T, root.T, only_unstable=True, discrete=discrete)
+    if defects:
+        modes = ", ".join(f"{z:.6g}" for z in defects)
+        region = "|λ| ≥ 1" if discrete else "Re λ ≥ 0"
+        raise DesignError(
+            f"(Q^1/2, A) is not detectable: mode(s) at λ = {modes} with {region} carry no "
+            "weight in Q; give the corresponding states a positive weight"
+        )
+
+
+def augment(a: FloatArray, b: FloatArray, e: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Augmented system with integrators of r − E x (dissertation eqs 11, 13, 49).
+
+    Ā = [A 0; −E 0] ((n+p)×(n+p)), B̄ = [B; 0] ((n+p)×m).
+    """
+    n, m = b.shape
+    p = e.shape[0]
+    a_bar = np.block([[a, np.zeros((n, p))], [-e, np.zeros((p, p))]])
+    b_bar = np.vstack([b, np.zeros((p, m))])
+    return a_bar, b_bar
+
+
+def output_selection(E: ArrayLike, n: int) -> FloatArray:
+    """Validate the controlled-output selection E (p×n, dissertation eq. 8, w = E x).
+
+    A 1-D array of length n is one row.
+
+    Raises:
+        ShapeError: wrong number of columns.
+        SpecificationError: non-finite entries or a zero row.
+    """
+    e = np.asarray(E, dtype=float)
+    if e.ndim == 1:
+        e = e.reshape(1, -1)
+    e = as_matrix(e, "E")
+    if e.shape[1] != n or e.shape[0] == 0:
+        raise ShapeError(f"E must be p×{n} (one row per controlled output), got shape {e.shape}")
+    if np.any(np.all(e == 0.0, axis=1)):
+        raise SpecificationError(f"E has a zero row, which selects no output: {e.tolist()}")
+    return e
+
+
+def require_tracking_rank(a: FloatArray, b: FloatArray, e: FloatArray) -> FloatArray:
+    """Check the rank condition of dissertation eq. 16 and return the singular values.
+
+    (Ā, B̄) of eq. 11 is controllable iff (A, B) is controllable and
+    rank [B A; 0 −E] = n + p (D'Azzo & Houpis; the PBH test of (Ā, B̄) at λ = 0). The
+    dissertation's text prints "n + m" and its Appendix C code tests "n + p": the two agree for a
+    square plant (as many inputs as tracked outputs, m = p, the Furuta case); in general the
+    (n+p)×(m+n) matrix must have full row rank n + p, which needs m ≥ p.
+
+    Returns:
+        The singular values of [B A; 0 −E], largest first.
+
+    Raises:
+        DesignError: the rank is below n + p (e.g. a tracked output that is the derivative of
+        another state, or a plant zero at s = 0), naming the rank found.
+    """
+    n, m = b.shape
+    p = e.shape[0]
+    mat = np.block([[b, a], [np.zeros((p, m)), -e]])
+    sv = np.linalg.svd(mat, compute_uv=False)
+    tol = max(mat.shape) * np.finfo(float).eps * (sv[0] if sv.size else 1.0) * 1e3
+    rank = int(np.sum(sv > tol))
+    if rank < n + p:
+        raise DesignError(
+            f"rank condition of dissertation eq. 16 fails: rank [B A; 0 -E] = {rank}, needs "
+            f"n + p = {n + p} (n = {n} states, p = {p} tracked outputs, m = {m} inputs); the "
+            "integrators cannot all be driven (plant zero at s = 0, or p > m)"
+        )
+    return sv
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert arrays, complex numbers, dataclass-like results and StateSpace to JSON types.
+
+    Complex numbers become ``[re, im]``; a ``control.StateSpace`` becomes
+    ``{"A", "B", "C", "D", "dt"}``; tuples become lists; mappings recurse.
+    """
+    import control
+
+    if isinstance(value, control.StateSpace):
+        dt = value.dt
+        return {
+            "A": to_jsonable(np.asarray(value.A)),
+            "B": to_jsonable(np.asarray(value.B)),
+            "C": to_jsonable(np.asarray(value.C)),
+            "D": to_jsonable(np.asarray(value.D)),
+            "dt": None if dt is None else (True if dt is True else float(dt)),
+            "inputs": list(value.input_labels),
+            "outputs": list(value.output_labels),
+        }
+    if isinstance(value, np.ndarray):
+        if np.iscomplexobj(value):
+            return [to_jsonable(v) for v in value.tolist()]
+        return value.tolist()
+    if isinstance(value, complex | np.complexfloating):
+        return [float(value.real), float(value.imag)]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    return value

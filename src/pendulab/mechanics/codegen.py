@@ -1,0 +1,291 @@
+"""Turn derived equations of motion into compiled numeric code, cached on disk.
+
+:func:`compile_equations` writes one Python module per plant with numba-compiled functions:
+
+``mass_forcing(x, u, w, p, M, f)``
+    fills the implicit form M(q) q̈ = f(q, q̇, u) + w;
+``rhs(x, u, w, p, dx)``
+    the state derivative; M q̈ = f is solved by Gaussian elimination unrolled on scalars (M is
+    symmetric positive definite, or has diagonal rows for driven coordinates, so no pivoting is
+    needed: every leading principal minor is positive) — no allocation, safe for the engine's loop;
+``rhs_batch(X, U, W, p, DX)``
+    the same over rows;
+``jac_terms(x, u, a, p, G)``
+    G = ∂f/∂z − ∂(M a)/∂z with a = q̈ held fixed, z = (state, input), from which the exact
+    linearization follows as ∂q̈/∂z = M⁻¹ G (no finite differences);
+``output(x, p, y)``, ``output_jac(x, p, C)``, ``energy(x, p)``.
+
+The module is generated once per (model source, sympy, numba, pendulab) and imported from the
+user's cache folder; numba's own cache next to it keeps later imports fast. Set
+``PENDULAB_CACHE_DIR`` to move the cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import sympy as sp
+import sympy.physics.mechanics as me
+from sympy.printing.pycode import PythonCodePrinter
+
+from .. import __version__
+from ..errors import ShapeError
+from .system import EquationsOfMotion, plain_substitutions
+
+
+def cache_dir() -> Path:
+    """Folder of generated code: ``$PENDULAB_CACHE_DIR`` or the per-user cache folder."""
+    env = os.environ.get("PENDULAB_CACHE_DIR")
+    if env:
+        return Path(env)
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("pendulab")) / "codegen"
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each coordinate and velocity sits in the state vector.
+
+    ``names`` lists the state names; a state named ``c`` is coordinate ``c`` and ``c_dot`` its
+    velocity. Ignorable coordinates contribute only ``c_dot``.
+    """
+
+    names: tuple[str, ...]
+
+    def index(self, eom: EquationsOfMotion) -> tuple[tuple[int | None, ...], tuple[int, ...]]:
+        coords = eom.system.coordinates
+        expected = set()
+        for c in coords:
+            if not c.ignorable:
+                expected.add(c.name)
+            expected.add(f"{c.name}_dot")
+        if set(self.names) != expected or len(self.names) != len(expected):
+            raise ShapeError(
+                f"state layout {list(self.names)} of {eom.system.name!r} must list each of "
+                f"{sorted(expected)} exactly once"
+            )
+        q_index = tuple(self.names.index(c.name) if not c.ignorable else None for c in coords)
+        qd_index = tuple(self.names.index(f"{c.name}_dot") for c in coords)
+        return q_index, qd_index
+
+
+class _Printer(PythonCodePrinter):
+    """Python printer whose output numba compiles: math functions, floats for rationals."""
+
+    def _print_Rational(self, expr: sp.Rational) -> str:
+        return repr(float(expr))
+
+    def _print_Half(self, expr: sp.Rational) -> str:
+        return "0.5"
+
+    def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
+        base, exp = expr.as_base_exp()
+        if exp.is_Integer and 2 <= int(exp) <= 4:
+            b = self.parenthesize(base, 100)
+            return "(" + "*".join([b] * int(exp)) + ")"
+        if exp == -1:
+            return f"1.0/{self.parenthesize(base, 100)}"
+        if exp.is_Integer and -4 <= int(exp) <= -2:
+            b = self.parenthesize(base, 100)
+            return "1.0/(" + "*".join([b] * -int(exp)) + ")"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def _emit(lines: list[str], targets: Sequence[str], exprs: Sequence[sp.Expr], indent: str) -> None:
+    """Append CSE-reduced assignments ``target = expr`` to ``lines``."""
+    printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
+    repl, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("c_"), optimizations="basic")
+    for sym, e in repl:
+        lines.append(f"{indent}{sym} = {printer.doprint(e)}")
+    for tgt, e in zip(targets, reduced):
+        lines.append(f"{indent}{tgt} = {printer.doprint(e)}")
+
+
+def _solve_lines(n: int, indent: str) -> list[str]:
+    """Unrolled Gaussian elimination without pivoting for M (m_i_j) a = f (f_i) → a_i."""
+    out = []
+    for i in range(n):
+        for j in range(n):
+            out.append(f"{indent}A_{i}_{j} = m_{i}_{j}")
+        out.append(f"{indent}b_{i} = f_{i}")
+    for k in range(n):
+        for i in range(k + 1, n):
+            out.append(f"{indent}l_ = A_{i}_{k} / A_{k}_{k}")
+            for j in range(k + 1, n):
+                out.append(f"{indent}A_{i}_{j} -= l_ * A_{k}_{j}")
+            out.append(f"{indent}b_{i} -= l_ * b_{k}")
+    for i in reversed(range(n)):
+        acc = " - ".join([f"b_{i}"] + [f"A_{i}_{j} * a_{j}" for j in range(i + 1, n)])
+        out.append(f"{indent}a_{i} = ({acc}) / A_{i}_{i}")
+    return out
+
+
+def generate_source(
+    eom: EquationsOfMotion,
+    layout: StateLayout,
+    parameter_names: Sequence[str],
+    input_names: Sequence[str],
+    output_names: Sequence[str],
+) -> str:
+    """Python source of the compiled module for ``eom`` (see the module docstring)."""
+    system = eom.system
+    coords = system.coordinates
+    n = len(coords)
+    q_index, qd_index = layout.index(eom)
+    subs = plain_substitutions(system)
+
+    # Prefixed plain symbols so that no parameter can clash with a coordinate or a local.
+    ren: dict[sp.Symbol, sp.Symbol] = {}
+    for c in coords:
+        ren[sp.Symbol(c.name, real=True)] = sp.Symbol(f"q_{c.name}")
+        ren[sp.Symbol(f"{c.name}_dot", real=True)] = sp.Symbol(f"qd_{c.name}")
+    param_syms = {s.name: s for s in system.parameters}
+    for name in parameter_names:
+        if name in param_syms:
+            ren[param_syms[name]] = sp.Symbol(f"p_{name}")
+    unknown = set(param_syms) - set(parameter_names)
+    if unknown:
+        raise ShapeError(f"model parameters {sorted(unknown)} are not fields of the parameter class")
+    if len(system.inputs) != len(input_names):
+        raise ShapeError(f"{len(system.inputs)} model inputs but {len(input_names)} input names")
+    for s, name in zip(system.inputs, input_names):
+        ren[s] = sp.Symbol(f"u_{name}")
+
+    def plain(e: sp.Expr) -> sp.Expr:
+        return sp.sympify(me.msubs(e, subs)).xreplace(ren)
+
+    M = eom.M.applyfunc(plain)
+    f = eom.f.applyfunc(plain)
+    energy = plain(eom.energy)
+    outputs = [plain(system.outputs[name]) for name in output_names]
+
+    state_syms = []
+    for name in layout.names:
+        state_syms.append(sp.Symbol(f"qd_{name[:-4]}" if name.endswith("_dot") else f"q_{name}"))
+    input_syms = [sp.Symbol(f"u_{name}") for name in input_names]
+    zs = state_syms + input_syms
+    a_syms = [sp.Symbol(f"a_{i}") for i in range(n)]
+    Ma = M * sp.Matrix(a_syms)
+    G = sp.Matrix(n, len(zs), lambda i, j: sp.diff(f[i], zs[j]) - sp.diff(Ma[i], zs[j]))
+    Cjac = [[sp.diff(h, z) for z in state_syms] for h in outputs]
+
+    used = set().union(
+        *(e.free_symbols for e in [*M, *f, energy, *outputs, *G])
+    )
+    unpack_x = [f"    {s} = x[{i}]" for i, s in enumerate(state_syms) if s in used]
+    unpack_p = [
+        f"    p_{name} = p[{i}]"
+        for i, name in enumerate(parameter_names)
+        if sp.Symbol(f"p_{name}") in used
+    ]
+    unpack_u = [f"    {s} = u[{i}]" for i, s in enumerate(input_syms) if s in used]
+
+    L: list[str] = [
+        f"# Generated by pendulab.mechanics.codegen for {system.name!r} "
+        f"(pendulab {__version__}, sympy {sp.__version__}). Do not edit.",
+        "import math",
+        "",
+        "import numpy as np",
+        "from numba import njit",
+        "",
+        f"N_Q = {n}",
+        f"N_X = {len(layout.names)}",
+        "",
+        "",
+        "@njit(cache=True, fastmath=False)",
+        "def mass_forcing(x, u, w, p, M, f):",
+        *unpack_x,
+        *unpack_u,
+        *unpack_p,
+    ]
+    tg = [f"M[{i}, {j}]" for i in range(n) for j in range(n)] + [f"f[{i}]" for i in range(n)]
+    _emit(L, tg, [M[i, j] for i in range(n) for j in range(n)] + list(f), "    ")
+    for i in range(n):
+        L.append(f"    f[{i}] += w[{i}]")
+    L += ["", "", "@njit(cache=True, fastmath=False)", "def rhs(x, u, w, p, dx):"]
+    L += unpack_x + unpack_u + unpack_p
+    tg = [f"m_{i}_{j}" for i in range(n) for j in range(n)] + [f"f_{i}" for i in range(n)]
+    _emit(L, tg, [M[i, j] for i in range(n) for j in range(n)] + list(f), "    ")
+    for i in range(n):
+        L.append(f"    f_{i} += w[{i}]")
+    L += _solve_lines(n, "    ")
+    for i, c in enumerate(coords):
+        if q_index[i] is not None:
+            L.append(f"    dx[{q_index[i]}] = x[{qd_index[i]}]")
+        L.append(f"    dx[{qd_index[i]}] = a_{i}")
+    L += [
+        "",
+        "",
+        "@njit(cache=True)",
+        "def rhs_batch(X, U, W, p, DX):",
+        "    for k in range(X.shape[0]):",
+        "        rhs(X[k], U[k], W[k], p, DX[k])",
+        "",
+        "",
+        "@njit(cache=True)",
+        "def jac_terms(x, u, a, p, G):",
+    ]
+    L += unpack_x + unpack_u + unpack_p
+    L += [f"    a_{i} = a[{i}]" for i in range(n)]
+    tg = [f"G[{i}, {j}]" for i in range(n) for j in range(len(zs))]
+    _emit(L, tg, [G[i, j] for i in range(n) for j in range(len(zs))], "    ")
+    L += ["", "", "@njit(cache=True)", "def energy(x, p):"]
+    L += unpack_x + unpack_p
+    _emit(L, ["E_"], [energy], "    ")
+    L += ["    return E_", "", "", "@njit(cache=True)", "def output(x, p, y):"]
+    L += unpack_x + unpack_p
+    _emit(L, [f"y[{i}]" for i in range(len(outputs))], outputs, "    ")
+    L += ["    pass","", "", "@njit(cache=True)", "def output_jac(x, p, C):"]
+    L += unpack_x + unpack_p
+    tg = [f"C[{i}, {j}]" for i in range(len(outputs)) for j in range(len(state_syms))]
+    _emit(L, tg, [Cjac[i][j] for i in range(len(outputs)) for j in range(len(state_syms))], "    ")
+    L += ["    pass", ""]
+    return "\n".join(L)
+
+
+def _load(path: Path, modname: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(modname, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def source_key(*parts: str) -> str:
+    """A short hash of the given source texts and the versions that shape generated code."""
+    import numba
+
+    h = hashlib.sha256()
+    for part in (*parts, __version__, sp.__version__, numba.__version__):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def load_or_generate(name: str, key: str, make_source: callable[[], str]) -> ModuleType:  # type: ignore[valid-type]
+    """Import the generated module ``name``/``key`` from the cache, generating it on a miss.
+
+    The file is written atomically (temporary file, then rename) so that concurrent processes
+    never import a half-written module.
+    """
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    safe = name.replace("-", "_")
+    path = folder / f"{safe}_{key}.py"
+    if not path.exists():
+        src = make_source()
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(src)
+        os.replace(tmp, path)
+    return _load(path, f"pendulab_generated_{safe}_{key}")

@@ -1,0 +1,55 @@
+"""The plant library: one module per rig, one common interface (:class:`Plant`).
+
+>>> from pendulab.plants import get_plant
+>>> sip = get_plant("ip02-sip")            # the thesis's inverted pendulum, long pendulum
+>>> sip.linearize().A.shape
+(4, 4)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..errors import UnknownNameError, did_you_mean
+from .base import CompiledPlant, LagrangianPlant, Plant, Signal
+from .ip02 import IP02SIP, IP02SPG, IP02Cart
+from .params import Parameters, Preset, param
+
+#: every plant class by its name
+PLANTS: dict[str, type[Plant]] = {}
+
+
+def register(cls: type[Plant]) -> type[Plant]:
+    """Add a plant class to :data:`PLANTS` (usable as a decorator for user plants)."""
+    PLANTS[cls.name] = cls
+    return cls
+
+
+for _cls in (IP02Cart, IP02SPG, IP02SIP):
+    register(_cls)
+
+
+def list_plants() -> list[type[Plant]]:
+    return list(PLANTS.values())
+
+
+def get_plant(name: str, preset: str | None = None, **overrides: Any) -> Plant:
+    """The plant ``name`` with parameters from ``preset`` (default: the plant's own) and overrides."""
+    if name not in PLANTS:
+        raise UnknownNameError(f"unknown plant {name!r}{did_you_mean(name, list(PLANTS))}")
+    return PLANTS[name](preset=preset, **overrides)
+
+
+__all__ = [
+    "PLANTS",
+    "CompiledPlant",
+    "LagrangianPlant",
+    "Parameters",
+    "Plant",
+    "Preset",
+    "Signal",
+    "get_plant",
+    "list_plants",
+    "param",
+    "register",
+]

@@ -1,0 +1,438 @@
+"""The common interface of every plant, and its implementation for Lagrangian models.
+
+Every plant has named, unit-carrying states, inputs and outputs; a frozen parameter set; a
+vectorized right-hand side ``rhs(x, u, w)``; the implicit form M(q) q̈ = f(q, q̇, u); an exact
+linearization returning a :class:`control.StateSpace` with named signals; named equilibria; the
+total mechanical energy; and the geometry needed to draw it. The simulation engine uses
+:attr:`Plant.compiled`, whose functions are numba-compiled and allocation-free.
+
+:class:`LagrangianPlant` provides all of it from a :class:`~pendulab.mechanics.MechanicalSystem`:
+a plant module only writes the Lagrangian, the state layout, the equilibria and the geometry.
+"""
+
+from __future__ import annotations
+
+import inspect
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from types import ModuleType
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+
+import control
+
+from ..errors import ShapeError, UnknownNameError, did_you_mean
+from ..mechanics import codegen
+from ..mechanics.system import EquationsOfMotion, MechanicalSystem, derive
+from .params import Parameters
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A named state, input or output with its SI unit."""
+
+    name: str
+    unit: str
+    description: str = ""
+
+
+class CompiledPlant(NamedTuple):
+    """The numba-compiled functions of a plant and its parameter vector.
+
+    ``rhs(x, u, w, p, dx)`` writes ẋ into ``dx``; ``output(x, p, y)`` writes y; all arguments are
+    1-D float64 arrays. ``w`` holds one generalized disturbance force per coordinate (N for a
+    translation, N·m for a rotation, V for an electrical loop).
+    """
+
+    rhs: Any
+    output: Any
+    energy: Any
+    p: np.ndarray
+    param_names: tuple[str, ...]
+    n_x: int
+    n_u: int
+    n_y: int
+    n_q: int
+
+
+class Plant:
+    """Interface shared by all plants. Subclasses set the class attributes below."""
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    Params: ClassVar[type[Parameters]]
+    default_preset: ClassVar[str]
+    inputs: ClassVar[tuple[Signal, ...]]
+    outputs: ClassVar[tuple[Signal, ...]]
+    #: the equilibrium :meth:`linearize` uses when no operating point is given
+    operating_point: ClassVar[str]
+
+    def __init__(
+        self, params: Parameters | None = None, *, preset: str | None = None, **overrides: float
+    ) -> None:
+        if params is not None and preset is not None:
+            raise ShapeError("give either params or preset, not both")
+        if params is None:
+            preset = preset or self.default_preset
+            params = self.Params.from_preset(preset)
+        elif not isinstance(params, self.Params):
+            raise ShapeError(
+                f"{self.name} needs {self.Params.__name__}, got {type(params).__name__}"
+            )
+        self.params = params.replace(**overrides) if overrides else params
+        #: the preset the parameters started from (None when built from explicit parameters)
+        self.preset = preset
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params!r})"
+
+    def with_params(self, **overrides: float) -> Plant:
+        """A new plant of the same kind with some parameters changed."""
+        new = type(self)(self.params.replace(**overrides))
+        new.preset = self.preset
+        return new
+
+    # -- names ---------------------------------------------------------------------------------
+    @property
+    def states(self) -> tuple[Signal, ...]:
+        raise NotImplementedError
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.states)
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        return tuple(s.unit for s in self.states)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.inputs)
+
+    @property
+    def input_units(self) -> tuple[str, ...]:
+        return tuple(s.unit for s in self.inputs)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.outputs)
+
+    @property
+    def output_units(self) -> tuple[str, ...]:
+        return tuple(s.unit for s in self.outputs)
+
+    @property
+    def n_x(self) -> int:
+        return len(self.states)
+
+    @property
+    def n_u(self) -> int:
+        return len(self.inputs)
+
+    @property
+    def n_y(self) -> int:
+        return len(self.outputs)
+
+    @property
+    def input_limit(self) -> float | None:
+        """Magnitude of the actuator's saturation (V or N·m), or None."""
+        return None
+
+    def state_index(self, name: str) -> int:
+        if name not in self.state_names:
+            raise UnknownNameError(
+                f"unknown state {name!r} of {self.name}{did_you_mean(name, self.state_names)}"
+            )
+        return self.state_names.index(name)
+
+    # -- validation helpers -------------------------------------------------------------------
+    def _as_state(self, x: Any, what: str = "x") -> np.ndarray:
+        arr = np.asarray(x, dtype=np.float64)
+        if arr.ndim == 0 or arr.shape[-1] != self.n_x:
+            raise ShapeError(
+                f"{what} of {self.name} must have last dimension {self.n_x} "
+                f"({', '.join(self.state_names)}), got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise ShapeError(f"{what} of {self.name} contains NaN or infinite values: {arr}")
+        return arr
+
+    def _as_input(self, u: Any, batch: tuple[int, ...]) -> np.ndarray:
+        arr = np.asarray(0.0 if u is None else u, dtype=np.float64)
+        if arr.ndim == 0 and self.n_u == 1:
+            arr = arr.reshape(1)
+        if arr.shape[-1:] != (self.n_u,):
+            raise ShapeError(
+                f"u of {self.name} must have last dimension {self.n_u} "
+                f"({', '.join(self.input_names)}), got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise ShapeError(f"u of {self.name} contains NaN or infinite values: {arr}")
+        return np.broadcast_to(arr, (*batch, self.n_u))
+
+    # -- dynamics (implemented by subclasses) ----------------------------------------------------
+    def rhs(self, x: Any, u: Any = None, w: Any = None) -> np.ndarray:
+        raise NotImplementedError
+
+    def output(self, x: Any) -> np.ndarray:
+        raise NotImplementedError
+
+    def linearize(self, x0: Any = None, u0: Any = None) -> control.StateSpace:
+        raise NotImplementedError
+
+    def equilibria(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        raise NotImplementedError
+
+    def energy(self, x: Any) -> np.ndarray:
+        raise NotImplementedError
+
+    def geometry(self, x: Any) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    @property
+    def compiled(self) -> CompiledPlant:
+        raise NotImplementedError
+
+    def describe(self) -> dict[str, Any]:
+        """Everything ``pendulab plants show`` prints, JSON-ready."""
+        lin = self.linearize()
+        poles = np.linalg.eigvals(lin.A) if self.n_x else np.array([])
+        ctrb = np.linalg.matrix_rank(control.ctrb(lin.A, lin.B))
+        obsv = np.linalg.matrix_rank(control.obsv(lin.A, lin.C))
+        return {
+            "plant": self.name,
+            "description": self.description,
+            "preset": self.preset,
+            "parameters": self.params.as_dict(),
+            "parameter_units": {d["name"]: d["unit"] for d in self.Params.describe()},
+            "states": [{"name": s.name, "unit": s.unit} for s in self.states],
+            "inputs": [{"name": s.name, "unit": s.unit} for s in self.inputs],
+            "outputs": [{"name": s.name, "unit": s.unit} for s in self.outputs],
+            "operating_point": self.operating_point,
+            "A": np.asarray(lin.A).tolist(),
+            "B": np.asarray(lin.B).tolist(),
+            "C": np.asarray(lin.C).tolist(),
+            "D": np.asarray(lin.D).tolist(),
+            "poles": [[float(p.real), float(p.imag)] for p in sorted(poles, key=_pole_key)],
+            "controllability_rank": int(ctrb),
+            "observability_rank": int(obsv),
+        }
+
+
+def _pole_key(p: complex) -> tuple[float, float]:
+    return (float(np.real(p)), float(np.imag(p)))
+
+
+class _Generated:
+    """The compiled module of one Lagrangian plant class (shared by its instances)."""
+
+    def __init__(self, module: ModuleType) -> None:
+        self.module = module
+        self.rhs = module.rhs
+        self.rhs_batch = module.rhs_batch
+        self.mass_forcing = module.mass_forcing
+        self.jac_terms = module.jac_terms
+        self.energy = module.energy
+        self.output = module.output
+        self.output_jac = module.output_jac
+        self.n_q = int(module.N_Q)
+
+
+class LagrangianPlant(Plant):
+    """A plant whose equations come from a :class:`MechanicalSystem`.
+
+    Subclasses define :meth:`system` (a static method building the Lagrangian from sympy
+    symbols named like the fields of ``Params``), ``state_layout`` (the state order, names
+    ``c`` and ``c_dot`` for each coordinate ``c``), ``state_units``, ``outputs`` and
+    :meth:`equilibria`.
+    """
+
+    state_layout: ClassVar[tuple[str, ...]]
+    _generated: ClassVar[dict[type, _Generated]] = {}
+    _eom: ClassVar[dict[type, EquationsOfMotion]] = {}
+
+    @staticmethod
+    def system() -> MechanicalSystem:
+        raise NotImplementedError
+
+    # -- symbolic ---------------------------------------------------------------------------------
+    @classmethod
+    def equations(cls) -> EquationsOfMotion:
+        """The symbolic equations M(q) q̈ = f(q, q̇, u), derived on first call."""
+        if cls not in LagrangianPlant._eom:
+            LagrangianPlant._eom[cls] = derive(cls.system())
+        return LagrangianPlant._eom[cls]
+
+    @classmethod
+    def _code(cls) -> _Generated:
+        if cls not in LagrangianPlant._generated:
+            module_src = inspect.getsource(sys.modules[cls.__module__])
+            from ..mechanics import system as system_mod
+
+            key = codegen.source_key(
+                module_src,
+                inspect.getsource(codegen),
+                inspect.getsource(system_mod),
+                repr(cls.state_layout),
+                repr(cls.Params.names()),
+                repr([s.name for s in cls.inputs]),
+                repr([s.name for s in cls.outputs]),
+            )
+
+            def make() -> str:
+                return codegen.generate_source(
+                    cls.equations(),
+                    codegen.StateLayout(cls.state_layout),
+                    cls.Params.names(),
+                    [s.name for s in cls.inputs],
+                    [s.name for s in cls.outputs],
+                )
+
+            LagrangianPlant._generated[cls] = _Generated(
+                codegen.load_or_generate(cls.name, key, make)
+            )
+        return LagrangianPlant._generated[cls]
+
+    # -- names ------------------------------------------------------------------------------------
+    state_units_map: ClassVar[Mapping[str, str]] = {}
+    coordinates: ClassVar[tuple[str, ...]]
+
+    @property
+    def states(self) -> tuple[Signal, ...]:
+        return tuple(Signal(n, self.state_units_map.get(n, "")) for n in self.state_layout)
+
+    @property
+    def n_q(self) -> int:
+        return len(self.coordinates)
+
+    @property
+    def q_index(self) -> tuple[int | None, ...]:
+        return tuple(
+            self.state_layout.index(c) if c in self.state_layout else None
+            for c in self.coordinates
+        )
+
+    @property
+    def qd_index(self) -> tuple[int, ...]:
+        return tuple(self.state_layout.index(f"{c}_dot") for c in self.coordinates)
+
+    # -- numeric ----------------------------------------------------------------------------------
+    @cached_property
+    def _p(self) -> np.ndarray:
+        return self.params.vector()
+
+    @cached_property
+    def compiled(self) -> CompiledPlant:  # type: ignore[override]
+        g = self._code()
+        return CompiledPlant(
+            rhs=g.rhs,
+            output=g.output,
+            energy=g.energy,
+            p=self._p.copy(),
+            param_names=self.Params.names(),
+            n_x=self.n_x,
+            n_u=self.n_u,
+            n_y=self.n_y,
+            n_q=g.n_q,
+        )
+
+    def _as_disturbance(self, w: Any, batch: tuple[int, ...]) -> np.ndarray:
+        arr = np.asarray(0.0 if w is None else w, dtype=np.float64)
+        if arr.ndim == 0:
+            arr = np.full(self.n_q, float(arr))
+        if arr.shape[-1:] != (self.n_q,):
+            raise ShapeError(
+                f"w of {self.name} must have last dimension {self.n_q} (one generalized force per "
+                f"coordinate {', '.join(self.coordinates)}), got shape {arr.shape}"
+            )
+        return np.broadcast_to(arr, (*batch, self.n_q))
+
+    def rhs(self, x: Any, u: Any = None, w: Any = None) -> np.ndarray:
+        """ẋ = F(x, u) + disturbance; ``x`` of shape (..., n_x), ``u`` (..., n_u), ``w`` (..., n_q)."""
+        X = self._as_state(x)
+        batch = X.shape[:-1]
+        U = self._as_input(u, batch)
+        W = self._as_disturbance(w, batch)
+        Xf = np.ascontiguousarray(X.reshape(-1, self.n_x))
+        Uf = np.ascontiguousarray(np.broadcast_to(U, (*batch, self.n_u)).reshape(-1, self.n_u))
+        Wf = np.ascontiguousarray(np.broadcast_to(W, (*batch, self.n_q)).reshape(-1, self.n_q))
+        out = np.empty_like(Xf)
+        self._code().rhs_batch(Xf, Uf, Wf, self._p, out)
+        return out.reshape(X.shape)
+
+    def implicit(self, x: Any, u: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """(M, f) of M(q) q̈ = f(q, q̇, u) at one state."""
+        X = self._as_state(x)
+        if X.ndim != 1:
+            raise ShapeError(f"implicit() takes one state of shape ({self.n_x},), got {X.shape}")
+        U = self._as_input(u, ())
+        n = self.n_q
+        M = np.empty((n, n))
+        f = np.empty(n)
+        self._code().mass_forcing(X, np.ascontiguousarray(U), np.zeros(n), self._p, M, f)
+        return M, f
+
+    def output(self, x: Any) -> np.ndarray:
+        X = self._as_state(x)
+        flat = X.reshape(-1, self.n_x)
+        y = np.empty((flat.shape[0], self.n_y))
+        for k in range(flat.shape[0]):
+            self._code().output(np.ascontiguousarray(flat[k]), self._p, y[k])
+        return y.reshape((*X.shape[:-1], self.n_y))
+
+    def energy(self, x: Any) -> np.ndarray:
+        """Total mechanical energy T + V (J) at each state."""
+        X = self._as_state(x)
+        flat = X.reshape(-1, self.n_x)
+        e = np.array([self._code().energy(np.ascontiguousarray(r), self._p) for r in flat])
+        return e.reshape(X.shape[:-1])
+
+    def jacobians(self, x0: Any = None, u0: Any = None) -> tuple[np.ndarray, ...]:
+        """Exact A = ∂F/∂x, B = ∂F/∂u, C = ∂h/∂x at (x0, u0) from the symbolic derivatives."""
+        x_op, u_op = self._operating(x0, u0)
+        g = self._code()
+        n, nx, nu = self.n_q, self.n_x, self.n_u
+        M, f = self.implicit(x_op, u_op)
+        a = np.linalg.solve(M, f)
+        G = np.empty((n, nx + nu))
+        g.jac_terms(x_op, np.ascontiguousarray(u_op), a, self._p, G)
+        dqdd = np.linalg.solve(M, G)
+        A = np.zeros((nx, nx))
+        B = np.zeros((nx, nu))
+        for i, (qi, qdi) in enumerate(zip(self.q_index, self.qd_index)):
+            if qi is not None:
+                A[qi, qdi] = 1.0
+            A[qdi, :] = dqdd[i, :nx]
+            B[qdi, :] = dqdd[i, nx:]
+        C = np.empty((self.n_y, nx))
+        g.output_jac(x_op, self._p, C)
+        return A, B, C
+
+    def _operating(self, x0: Any, u0: Any) -> tuple[np.ndarray, np.ndarray]:
+        if x0 is None or u0 is None:
+            xe, ue = self.equilibria()[self.operating_point]
+            x0 = xe if x0 is None else x0
+            u0 = ue if u0 is None else u0
+        x_op = self._as_state(x0, "x0")
+        if x_op.ndim != 1:
+            raise ShapeError(f"x0 must be one state of shape ({self.n_x},), got {x_op.shape}")
+        u_op = np.array(self._as_input(u0, ()), dtype=np.float64)
+        return np.ascontiguousarray(x_op), u_op
+
+    def linearize(self, x0: Any = None, u0: Any = None) -> control.StateSpace:
+        """The exact linearization at (x0, u0) (default: :attr:`operating_point`) with named signals."""
+        A, B, C = self.jacobians(x0, u0)
+        D = np.zeros((self.n_y, self.n_u))
+        return control.ss(
+            A, B, C, D,
+            states=list(self.state_names),
+            inputs=list(self.input_names),
+            outputs=list(self.output_names),
+            name=self.name,
+        )
+
+
+PlantFactory = Callable[..., Plant]
