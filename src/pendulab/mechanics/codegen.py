@@ -27,7 +27,7 @@ import importlib.util
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -218,7 +218,7 @@ def generate_source(
     for i in range(n):
         L.append(f"    f_{i} += w[{i}]")
     L += _solve_lines(n, "    ")
-    for i, c in enumerate(coords):
+    for i in range(n):
         if q_index[i] is not None:
             L.append(f"    dx[{q_index[i]}] = x[{qd_index[i]}]")
         L.append(f"    dx[{qd_index[i]}] = a_{i}")
@@ -272,7 +272,7 @@ def source_key(*parts: str) -> str:
     return h.hexdigest()[:16]
 
 
-def load_or_generate(name: str, key: str, make_source: callable[[], str]) -> ModuleType:  # type: ignore[valid-type]
+def load_or_generate(name: str, key: str, make_source: Callable[[], str]) -> ModuleType:
     """Import the generated module ``name``/``key`` from the cache, generating it on a miss.
 
     The file is written atomically (temporary file, then rename) so that concurrent processes

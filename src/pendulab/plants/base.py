@@ -18,16 +18,17 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from types import ModuleType
-from typing import Any, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 
 import numpy as np
 
-import control
-
 from ..errors import ShapeError, UnknownNameError, did_you_mean
-from ..mechanics import codegen
-from ..mechanics.system import EquationsOfMotion, MechanicalSystem, derive
 from .params import Parameters
+
+if TYPE_CHECKING:  # sympy and python-control are imported when first needed: import stays fast
+    import control
+
+    from ..mechanics.system import EquationsOfMotion, MechanicalSystem
 
 
 @dataclass(frozen=True)
@@ -198,6 +199,8 @@ class Plant:
 
     def describe(self) -> dict[str, Any]:
         """Everything ``pendulab plants show`` prints, JSON-ready."""
+        import control
+
         lin = self.linearize()
         poles = np.linalg.eigvals(lin.A) if self.n_x else np.array([])
         ctrb = np.linalg.matrix_rank(control.ctrb(lin.A, lin.B))
@@ -263,12 +266,16 @@ class LagrangianPlant(Plant):
     def equations(cls) -> EquationsOfMotion:
         """The symbolic equations M(q) q̈ = f(q, q̇, u), derived on first call."""
         if cls not in LagrangianPlant._eom:
+            from ..mechanics.system import derive
+
             LagrangianPlant._eom[cls] = derive(cls.system())
         return LagrangianPlant._eom[cls]
 
     @classmethod
     def _code(cls) -> _Generated:
         if cls not in LagrangianPlant._generated:
+            from ..mechanics import codegen
+
             module_src = inspect.getsource(sys.modules[cls.__module__])
             from ..mechanics import system as system_mod
 
@@ -424,6 +431,8 @@ class LagrangianPlant(Plant):
 
     def linearize(self, x0: Any = None, u0: Any = None) -> control.StateSpace:
         """The exact linearization at (x0, u0) (default: :attr:`operating_point`) with named signals."""
+        import control
+
         A, B, C = self.jacobians(x0, u0)
         D = np.zeros((self.n_y, self.n_u))
         return control.ss(

@@ -28,18 +28,19 @@ value) and the usual reflected-inertia model otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import sympy as sp
-import sympy.physics.mechanics as me
-
-import control
 
 from ..errors import ShapeError
-from ..mechanics.system import MechanicalSystem, coordinate
 from .base import LagrangianPlant, Signal
 from .params import Parameters, Preset, param
+
+if TYPE_CHECKING:
+    import control
+    import sympy as sp
+
+    from ..mechanics.system import MechanicalSystem
 
 _MANUAL = "Quanser IP02 user manual (values as in shared/design/PLANTS.md)"
 
@@ -119,6 +120,8 @@ class IP02PendulumParams(IP02CartParams):
 
 def _motor_terms(P: dict[str, sp.Symbol], x_dot: sp.Expr, Vm: sp.Symbol) -> tuple[sp.Expr, sp.Expr]:
     """(rotor kinetic energy, motor force on the cart) — thesis eq. 2.7 and 11.28."""
+    import sympy as sp
+
     T_rotor = sp.Rational(1, 2) * P["eta_g"] * P["Kg"] ** 2 * P["Jm"] / P["r_mp"] ** 2 * x_dot**2
     Fc = (
         P["eta_g"] * P["Kg"] * P["eta_m"] * P["Kt"]
@@ -129,11 +132,18 @@ def _motor_terms(P: dict[str, sp.Symbol], x_dot: sp.Expr, Vm: sp.Symbol) -> tupl
 
 
 def _symbols(cls: type[Parameters]) -> dict[str, sp.Symbol]:
+    import sympy as sp
+
     return {n: sp.Symbol(n, positive=True) for n in cls.names()}
 
 
 def _pendulum_system(name: str, upright: bool) -> MechanicalSystem:
     """Cart + pendulum by Lagrange (thesis ch. 8 for SPG, ch. 11 for SIP)."""
+    import sympy as sp
+    import sympy.physics.mechanics as me
+
+    from ..mechanics.system import MechanicalSystem, coordinate
+
     P = _symbols(IP02PendulumParams)
     xc = coordinate("x_c", "m", "cart position")
     al = coordinate("alpha", "rad", "pendulum angle")
@@ -206,6 +216,11 @@ class IP02Cart(_IP02Base):
 
     @staticmethod
     def system() -> MechanicalSystem:
+        import sympy as sp
+        import sympy.physics.mechanics as me
+
+        from ..mechanics.system import MechanicalSystem, coordinate
+
         P = _symbols(IP02CartParams)
         xc = coordinate("x_c", "m", "cart position")
         x = xc.symbol
@@ -230,17 +245,23 @@ class IP02Cart(_IP02Base):
     def _tf(self, model: str) -> control.TransferFunction:
         if model not in ("full", "simplified"):
             raise ShapeError(f"model = {model!r}; allowed: 'full' (eq. 2.7), 'simplified' (eq. 1.10)")
+        import control
+
         plant = self if model == "full" else self.with_params(Jm=0.0)
         lin = plant.linearize()
         return control.ss2tf(lin.A, lin.B, lin.C, lin.D)
 
     def position_tf(self, model: str = "full") -> control.TransferFunction:
         """X_c(s)/V_m(s) in m/V: thesis eq. 2.7 (``full``) or eq. 1.10 (``simplified``, Jm = 0)."""
+        import control
+
         tf = self._tf(model)
         return control.minreal(control.tf(tf.num[0][0], tf.den[0][0]), verbose=False)
 
     def velocity_tf(self, model: str = "full") -> control.TransferFunction:
         """V_c(s)/V_m(s) in (m/s)/V, first order b/(s + a) (thesis eq. 6.10 ≈ 2.455/(s + 17.13))."""
+        import control
+
         tf = self._tf(model)
         return control.minreal(control.tf(tf.num[1][0], tf.den[1][0]), verbose=False)
 
