@@ -57,8 +57,7 @@ def state_matrices(A: ArrayLike, B: ArrayLike) -> tuple[FloatArray, FloatArray]:
     b = as_matrix(B, "B")
     if b.shape[0] != a.shape[0] or b.shape[1] == 0:
         raise ShapeError(
-            f"B must have n = {a.shape[0]} rows (one per state) and at least one column, "
-            f"got shape {b.shape}"
+            f"B must have n = {a.shape[0]} rows (one per state) and at least one column, got shape {b.shape}"
         )
     return a.copy(), b.copy()
 
@@ -95,9 +94,7 @@ def weight(value: ArrayLike, name: str, size: int, *, definite: bool) -> FloatAr
     sym = 0.5 * (arr + arr.T)
     eig = np.linalg.eigvalsh(sym)
     if definite and eig[0] <= RTOL * scale:
-        raise SpecificationError(
-            f"{name} must be positive definite; its smallest eigenvalue is {eig[0]:.6g}"
-        )
+        raise SpecificationError(f"{name} must be positive definite; its smallest eigenvalue is {eig[0]:.6g}")
     if not definite and eig[0] < -RTOL * scale:
         raise SpecificationError(
             f"{name} must be positive semidefinite; its smallest eigenvalue is {eig[0]:.6g}"
@@ -259,11 +256,14 @@ def require_tracking_rank(a: FloatArray, b: FloatArray, e: FloatArray) -> FloatA
 
 
 def to_jsonable(value: Any) -> Any:
-    """Convert arrays, complex numbers, dataclass-like results and StateSpace to JSON types.
+    """Convert arrays, numbers and ``control.StateSpace`` to JSON types.
 
-    Complex numbers become ``[re, im]``; a ``control.StateSpace`` becomes
-    ``{"A", "B", "C", "D", "dt"}``; tuples become lists; mappings recurse.
+    Same encoding as :func:`pendulab.design.result.jsonable`: complex → ``{"re", "im"}`` (a real
+    number when the imaginary part is 0), ±inf → ``"inf"``/``"-inf"``, NaN → None; a
+    ``control.StateSpace`` becomes ``{"A", "B", "C", "D", "dt", "inputs", "outputs"}``.
     """
+    import math
+
     import control
 
     if isinstance(value, control.StateSpace):
@@ -277,16 +277,26 @@ def to_jsonable(value: Any) -> Any:
             "inputs": list(value.input_labels),
             "outputs": list(value.output_labels),
         }
-    if isinstance(value, np.ndarray):
-        if np.iscomplexobj(value):
-            return [to_jsonable(v) for v in value.tolist()]
-        return value.tolist()
-    if isinstance(value, complex | np.complexfloating):
-        return [float(value.real), float(value.imag)]
-    if isinstance(value, np.generic):
-        return value.item()
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return [to_jsonable(v) for v in value.tolist()]
     if isinstance(value, list | tuple):
         return [to_jsonable(v) for v in value]
+    if isinstance(value, complex | np.complexfloating):
+        c = complex(value)
+        if c.imag == 0.0:
+            return to_jsonable(c.real)
+        return {"re": to_jsonable(c.real), "im": to_jsonable(c.imag)}
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        f = float(value)
+        if math.isnan(f):
+            return None
+        if math.isinf(f):
+            return "inf" if f > 0 else "-inf"
+        return f
     return value

@@ -22,11 +22,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import control
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-import control
 from pendulab.design._matrices import (
     FloatArray,
     augment,
@@ -76,9 +76,7 @@ def _care(a: FloatArray, b: FloatArray, q: FloatArray, r: FloatArray) -> FloatAr
     try:
         s = scipy.linalg.solve_continuous_are(a, b, q, r)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SolverError(
-            f"the continuous algebraic Riccati equation has no solution: {exc}"
-        ) from exc
+        raise SolverError(f"the continuous algebraic Riccati equation has no solution: {exc}") from exc
     return np.asarray(0.5 * (s + s.T), dtype=float)
 
 
@@ -86,9 +84,7 @@ def _dare(a: FloatArray, b: FloatArray, q: FloatArray, r: FloatArray) -> FloatAr
     try:
         s = scipy.linalg.solve_discrete_are(a, b, q, r)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SolverError(
-            f"the discrete algebraic Riccati equation has no solution: {exc}"
-        ) from exc
+        raise SolverError(f"the discrete algebraic Riccati equation has no solution: {exc}") from exc
     return np.asarray(0.5 * (s + s.T), dtype=float)
 
 
@@ -141,6 +137,15 @@ class LQRDesign:
             "references": self.references,
         }
         return dict(to_jsonable(out))
+
+    def controller(self, *, method: str = "zoh") -> Any:
+        """The law u = −K x as a :class:`pendulab.control.StateFeedback`.
+
+        A :func:`dlqr` design runs at its own ``sample_time``; ``method`` only matters there.
+        """
+        from pendulab.control.statefeedback import StateFeedback
+
+        return StateFeedback(self.K, sample_time=self.sample_time, method=method)
 
 
 def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> LQRDesign:
@@ -198,9 +203,7 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> LQRDesign:
     )
 
 
-def dlqr(
-    A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *, sample_time: float
-) -> LQRDesign:
+def dlqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *, sample_time: float) -> LQRDesign:
     """Discrete-time LQR for x[k+1] = A x[k] + B u[k], u[k] = −K x[k].
 
     Minimizes Σ x[k]ᵀQx[k] + u[k]ᵀRu[k]. Use :func:`pendulab.design.discretize.c2d` (ZOH) to get
@@ -217,9 +220,7 @@ def dlqr(
         SpecificationError: ``sample_time`` not finite and positive, and as :func:`lqr`.
         ShapeError, DesignError, SolverError: as :func:`lqr`, with stability meaning |λ| < 1.
     """
-    if not (
-        isinstance(sample_time, int | float) and math.isfinite(sample_time) and sample_time > 0
-    ):
+    if not (isinstance(sample_time, int | float) and math.isfinite(sample_time) and sample_time > 0):
         raise SpecificationError(f"sample_time must be a finite time > 0 s, got {sample_time!r}")
     a, b = state_matrices(A, B)
     n, m = b.shape
@@ -282,9 +283,7 @@ class BrysonWeights:
         }
 
 
-def bryson_weights(
-    x_max: Sequence[float] | ArrayLike, u_max: Sequence[float] | ArrayLike
-) -> BrysonWeights:
+def bryson_weights(x_max: Sequence[float] | ArrayLike, u_max: Sequence[float] | ArrayLike) -> BrysonWeights:
     """Bryson's rule: weights from the largest acceptable state and input values.
 
     Args:
@@ -303,9 +302,7 @@ def bryson_weights(
         )
     if u.ndim != 1 or u.size == 0 or not np.all(np.isfinite(u)) or np.any(u <= 0):
         raise SpecificationError(f"u_max must be finite values > 0, got {u_max!r}")
-    return BrysonWeights(
-        Q=np.diag(1.0 / x**2), R=np.diag(1.0 / u**2), x_max=x.copy(), u_max=u.copy()
-    )
+    return BrysonWeights(Q=np.diag(1.0 / x**2), R=np.diag(1.0 / u**2), x_max=x.copy(), u_max=u.copy())
 
 
 @dataclass(frozen=True, eq=False)
@@ -348,11 +345,27 @@ class LQRIDesign:
     def to_dict(self) -> dict[str, Any]:
         """JSON-serializable dictionary of every field."""
         names = [
-            "A", "B", "E", "A_bar", "B_bar", "Q", "R", "K_bar", "K1", "K2", "S", "poles",
+            "A", "B", "E", "A_bar", "B_bar", "Q", "R", "K_bar", "K1", "K2", "K", "K_i", "S", "poles",
             "rank_singular_values", "riccati_residual", "closed_loop", "references",
         ]  # fmt: skip
         out = {"method": "lqr_integral"} | {k: getattr(self, k) for k in names}
         return dict(to_jsonable(out))
+
+    @property
+    def K(self) -> FloatArray:
+        """pendulab's state gain (u = −K x − K_i z): equal to K1 (same sign convention)."""
+        return self.K1
+
+    @property
+    def K_i(self) -> FloatArray:
+        """pendulab's integral gain: equal to K2."""
+        return self.K2
+
+    def controller(self, *, sample_time: float | None = None, method: str = "zoh") -> Any:
+        """The law u = −K1 x − K2 z, ż = r − E x as a :class:`pendulab.control.StateFeedback`."""
+        from pendulab.control.statefeedback import StateFeedback
+
+        return StateFeedback(self.K1, K_i=self.K2, E=self.E, sample_time=sample_time, method=method)
 
 
 def integral_loop(a_bar: FloatArray, b_bar: FloatArray, k_bar: FloatArray, n: int) -> Any:
@@ -378,9 +391,7 @@ def integral_loop(a_bar: FloatArray, b_bar: FloatArray, k_bar: FloatArray, n: in
     )
 
 
-def lqr_integral(
-    A: ArrayLike, B: ArrayLike, E: ArrayLike, Q: ArrayLike, R: ArrayLike
-) -> LQRIDesign:
+def lqr_integral(A: ArrayLike, B: ArrayLike, E: ArrayLike, Q: ArrayLike, R: ArrayLike) -> LQRIDesign:
     """LQR with integral action (LQR-I) on the augmented system of dissertation eq. 49.
 
     ż = r − E x (eq. 48), Ā = [A 0; −E 0], B̄ = [B; 0], u = −K1 x − K2 z (eq. 50). The LQR of
