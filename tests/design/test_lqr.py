@@ -290,3 +290,11 @@ def test_results_serialize_to_json() -> None:
     ):
         text = json.dumps(design.to_dict())
         assert "K" in json.loads(text)
+
+
+def test_controllers_carry_the_gains() -> None:
+    design = lqr_integral(FURUTA_A, FURUTA_B, FURUTA_E, FURUTA_LQRI_Q, FURUTA_LQRI_R)
+    law = design.controller()
+    assert np.array_equal(law.K, design.K1) and np.array_equal(law.K_i, design.K2)
+    sip = lqr(SIP_A, SIP_B, SIP_Q, SIP_R).controller()
+    assert np.allclose(sip.K, SIP_K, rtol=1e-3)
