@@ -55,8 +55,9 @@ def cache_dir() -> Path:
 class StateLayout:
     """Where each coordinate and velocity sits in the state vector.
 
-    ``names`` lists the state names; a state named ``c`` is coordinate ``c`` and ``c_dot`` its
-    velocity. Ignorable coordinates contribute only ``c_dot``.
+    ``names`` lists the state names; a state named ``c`` is coordinate ``c`` and its velocity is
+    named by the coordinate's ``rate_name`` (``c_dot`` unless given). Ignorable coordinates
+    contribute only their velocity.
     """
 
     names: tuple[str, ...]
@@ -67,14 +68,14 @@ class StateLayout:
         for c in coords:
             if not c.ignorable:
                 expected.add(c.name)
-            expected.add(f"{c.name}_dot")
+            expected.add(c.rate_name)
         if set(self.names) != expected or len(self.names) != len(expected):
             raise ShapeError(
                 f"state layout {list(self.names)} of {eom.system.name!r} must list each of "
                 f"{sorted(expected)} exactly once"
             )
         q_index = tuple(self.names.index(c.name) if not c.ignorable else None for c in coords)
-        qd_index = tuple(self.names.index(f"{c.name}_dot") for c in coords)
+        qd_index = tuple(self.names.index(c.rate_name) for c in coords)
         return q_index, qd_index
 
 
@@ -168,9 +169,11 @@ def generate_source(
     energy = plain(eom.energy)
     outputs = [plain(system.outputs[name]) for name in output_names]
 
-    state_syms = []
-    for name in layout.names:
-        state_syms.append(sp.Symbol(f"qd_{name[:-4]}" if name.endswith("_dot") else f"q_{name}"))
+    by_rate = {c.rate_name: c.name for c in coords}
+    state_syms = [
+        sp.Symbol(f"qd_{by_rate[name]}") if name in by_rate else sp.Symbol(f"q_{name}")
+        for name in layout.names
+    ]
     input_syms = [sp.Symbol(f"u_{name}") for name in input_names]
     zs = state_syms + input_syms
     a_syms = [sp.Symbol(f"a_{i}") for i in range(n)]
@@ -199,6 +202,10 @@ def generate_source(
         "",
         f"N_Q = {n}",
         f"N_X = {len(layout.names)}",
+        f"COORDINATES = {tuple(c.name for c in coords)!r}",
+        f"STATES = {tuple(layout.names)!r}",
+        f"Q_INDEX = {q_index!r}",
+        f"QD_INDEX = {qd_index!r}",
         "",
         "",
         "@njit(cache=True, fastmath=False)",

@@ -42,10 +42,12 @@ class Coordinate:
     unit: str
     description: str = ""
     ignorable: bool = False
+    #: name of the velocity state (default ``<name>_dot``; the DC motor's charge rate is ``i``)
+    rate: str = ""
 
     @property
-    def rate_unit(self) -> str:
-        return f"{self.unit}/s" if self.unit != "C" else "A"
+    def rate_name(self) -> str:
+        return self.rate or f"{self.name}_dot"
 
 
 @dataclass(frozen=True)
@@ -188,9 +190,15 @@ def derive(system: MechanicalSystem) -> EquationsOfMotion:
     return EquationsOfMotion(system=system, M=M, f=f)
 
 
-def coordinate(name: str, unit: str, description: str = "", *, ignorable: bool = False) -> Coordinate:
-    """Make a generalized coordinate named ``name`` (a sympy dynamicsymbol)."""
-    return Coordinate(me.dynamicsymbols(name), name, unit, description, ignorable)
+def coordinate(
+    name: str, unit: str, description: str = "", *, ignorable: bool = False, rate: str = ""
+) -> Coordinate:
+    """Make a generalized coordinate named ``name`` (a sympy dynamicsymbol).
+
+    ``rate`` names its velocity state (default ``<name>_dot``); an ``ignorable`` coordinate
+    contributes only its velocity to the state.
+    """
+    return Coordinate(me.dynamicsymbols(name), name, unit, description, ignorable, rate)
 
 
 def symbols(names: Sequence[str]) -> tuple[sp.Symbol, ...]:

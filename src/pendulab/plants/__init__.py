@@ -11,7 +11,11 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import UnknownNameError, did_you_mean
+from .ball_balancer import BallBalancer, BallBalancer2D
 from .base import CompiledPlant, LagrangianPlant, Plant, Signal
+from .cart_pendulum import CartPendulum
+from .dc_motor import DCMotor
+from .double_pendulum_cart import DoublePendulumCart
 from .ip02 import IP02SIP, IP02SPG, IP02Cart
 from .params import Parameters, Preset, param
 
@@ -25,7 +29,16 @@ def register(cls: type[Plant]) -> type[Plant]:
     return cls
 
 
-for _cls in (IP02Cart, IP02SPG, IP02SIP):
+for _cls in (
+    IP02Cart,
+    IP02SPG,
+    IP02SIP,
+    BallBalancer,
+    BallBalancer2D,
+    CartPendulum,
+    DCMotor,
+    DoublePendulumCart,
+):
     register(_cls)
 
 

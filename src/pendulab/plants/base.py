@@ -242,6 +242,9 @@ class _Generated:
         self.output = module.output
         self.output_jac = module.output_jac
         self.n_q = int(module.N_Q)
+        self.coordinates: tuple[str, ...] = tuple(module.COORDINATES)
+        self.q_index: tuple[int | None, ...] = tuple(module.Q_INDEX)
+        self.qd_index: tuple[int, ...] = tuple(module.QD_INDEX)
 
 
 class LagrangianPlant(Plant):
@@ -317,14 +320,13 @@ class LagrangianPlant(Plant):
 
     @property
     def q_index(self) -> tuple[int | None, ...]:
-        return tuple(
-            self.state_layout.index(c) if c in self.state_layout else None
-            for c in self.coordinates
-        )
+        """Index in x of each coordinate's position (None for an ignorable coordinate)."""
+        return self._code().q_index
 
     @property
     def qd_index(self) -> tuple[int, ...]:
-        return tuple(self.state_layout.index(f"{c}_dot") for c in self.coordinates)
+        """Index in x of each coordinate's velocity."""
+        return self._code().qd_index
 
     # -- numeric ----------------------------------------------------------------------------------
     @cached_property
