@@ -10,8 +10,10 @@ eigenvalue rather than hidden in the rank of an ill-conditioned controllability 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -262,10 +264,6 @@ def to_jsonable(value: Any) -> Any:
     number when the imaginary part is 0), ±inf → ``"inf"``/``"-inf"``, NaN → None; a
     ``control.StateSpace`` becomes ``{"A", "B", "C", "D", "dt", "inputs", "outputs"}``.
     """
-    import math
-
-    import control
-
     if isinstance(value, control.StateSpace):
         dt = value.dt
         return {
@@ -300,3 +298,47 @@ def to_jsonable(value: Any) -> Any:
             return "inf" if f > 0 else "-inf"
         return f
     return value
+
+
+def _labels(prefix: str, count: int) -> list[str]:
+    return [f"{prefix}[{i}]" for i in range(count)]
+
+
+def regulator_loop(a: FloatArray, b: FloatArray, k: FloatArray, dt: float | None) -> Any:
+    """Closed loop of u = −K x + v: input v (m), outputs [x (n); u (m)]."""
+    n, m = b.shape
+    c = np.vstack([np.eye(n), -k])
+    d = np.vstack([np.zeros((n, m)), np.eye(m)])
+    return control.ss(
+        a - b @ k,
+        b,
+        c,
+        d,
+        dt=0 if dt is None else dt,
+        inputs=_labels("v", m),
+        outputs=_labels("x", n) + _labels("u", m),
+        states=_labels("x", n),
+    )
+
+
+def integral_loop(a_bar: FloatArray, b_bar: FloatArray, k_bar: FloatArray, n: int) -> Any:
+    """Closed loop of dissertation eq. 51 / 21 with u = −K̄ x'.
+
+    Input r (p), states [x; z], outputs [x; z; u].
+    """
+    size = a_bar.shape[0]
+    p = size - n
+    m = b_bar.shape[1]
+    b_ref = np.vstack([np.zeros((n, p)), np.eye(p)])
+    c = np.vstack([np.eye(size), -k_bar])
+    d = np.zeros((size + m, p))
+    states = _labels("x", n) + _labels("z", p)
+    return control.ss(
+        a_bar - b_bar @ k_bar,
+        b_ref,
+        c,
+        d,
+        inputs=_labels("r", p),
+        outputs=states + _labels("u", m),
+        states=states,
+    )

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import control
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
@@ -30,7 +29,9 @@ from numpy.typing import ArrayLike
 from pendulab.design._matrices import (
     FloatArray,
     augment,
+    integral_loop,
     output_selection,
+    regulator_loop,
     require_detectable,
     require_stabilizable,
     require_tracking_rank,
@@ -49,27 +50,6 @@ __all__ = [
     "lqr",
     "lqr_integral",
 ]
-
-
-def _labels(prefix: str, count: int) -> list[str]:
-    return [f"{prefix}[{i}]" for i in range(count)]
-
-
-def _regulator_loop(a: FloatArray, b: FloatArray, k: FloatArray, dt: float | None) -> Any:
-    """Closed loop of u = −K x + v: input v (m), outputs [x (n); u (m)]."""
-    n, m = b.shape
-    c = np.vstack([np.eye(n), -k])
-    d = np.vstack([np.zeros((n, m)), np.eye(m)])
-    return control.ss(
-        a - b @ k,
-        b,
-        c,
-        d,
-        dt=0 if dt is None else dt,
-        inputs=_labels("v", m),
-        outputs=_labels("x", n) + _labels("u", m),
-        states=_labels("x", n),
-    )
 
 
 def _care(a: FloatArray, b: FloatArray, q: FloatArray, r: FloatArray) -> FloatArray:
@@ -193,7 +173,7 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> LQRDesign:
         poles=np.sort_complex(poles),
         riccati_residual=res,
         sample_time=None,
-        closed_loop=_regulator_loop(a, b, k, None),
+        closed_loop=regulator_loop(a, b, k, None),
         references={
             "cost": "dissertation eq. 36; thesis ch. 11 (MATLAB lqr)",
             "S": "dissertation eq. 45 (algebraic Riccati equation)",
@@ -246,7 +226,7 @@ def dlqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, *, sample_time:
         poles=np.sort_complex(poles),
         riccati_residual=res,
         sample_time=float(sample_time),
-        closed_loop=_regulator_loop(a, b, k, float(sample_time)),
+        closed_loop=regulator_loop(a, b, k, float(sample_time)),
         references={
             "S": "discrete algebraic Riccati equation",
             "K": "K = (R + B^T S B)^-1 B^T S A; u[k] = -K x[k]",
@@ -366,29 +346,6 @@ class LQRIDesign:
         from pendulab.control.statefeedback import StateFeedback
 
         return StateFeedback(self.K1, K_i=self.K2, E=self.E, sample_time=sample_time, method=method)
-
-
-def integral_loop(a_bar: FloatArray, b_bar: FloatArray, k_bar: FloatArray, n: int) -> Any:
-    """Closed loop of dissertation eq. 51 / 21 with u = −K̄ x'.
-
-    Input r (p), states [x; z], outputs [x; z; u].
-    """
-    size = a_bar.shape[0]
-    p = size - n
-    m = b_bar.shape[1]
-    b_ref = np.vstack([np.zeros((n, p)), np.eye(p)])
-    c = np.vstack([np.eye(size), -k_bar])
-    d = np.zeros((size + m, p))
-    states = _labels("x", n) + _labels("z", p)
-    return control.ss(
-        a_bar - b_bar @ k_bar,
-        b_ref,
-        c,
-        d,
-        inputs=_labels("r", p),
-        outputs=states + _labels("u", m),
-        states=states,
-    )
 
 
 def lqr_integral(A: ArrayLike, B: ArrayLike, E: ArrayLike, Q: ArrayLike, R: ArrayLike) -> LQRIDesign:

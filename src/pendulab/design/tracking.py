@@ -29,13 +29,13 @@ from numpy.typing import ArrayLike
 from pendulab.design._matrices import (
     FloatArray,
     augment,
+    integral_loop,
     output_selection,
     require_controllable,
     require_tracking_rank,
     state_matrices,
     to_jsonable,
 )
-from pendulab.design.lqr import integral_loop
 from pendulab.errors import DesignError, SpecificationError
 
 __all__ = [
