@@ -258,9 +258,8 @@ def step_response_exact(sys: Any, t: ArrayLike, *, output: int = 0, input: int =
     upper-right block, so ``y(t) = C ∫₀ᵗ e^{Aτ} dτ B + D`` for any A (singular or not) and any,
     non-uniform, time grid. Independent of python-control's simulation (used to cross-check it).
     """
-    from scipy.linalg import expm
-
     import control
+    from scipy.linalg import expm
 
     ss = control.ss(sys)
     if not ss.isctime():
