@@ -13,7 +13,7 @@ $(BIN)/.installed: pyproject.toml
 	touch $@
 
 lab: $(BIN)/.installed
-	$(BIN)/pendulab lab
+	$(BIN)/pendulab tour
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check src tests benchmarks

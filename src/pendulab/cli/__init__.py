@@ -1,0 +1,74 @@
+"""The ``pendulab`` command line: one entry point, one module per command.
+
+Every command prints readable text, or JSON with ``--json``; an error is one line on stderr and
+a non-zero exit status (2 for bad input, 3 for an internal failure), never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from ..errors import PendulabError
+from . import plants as plants_cmd
+from . import tour as tour_cmd
+
+EPILOG = """examples:
+  pendulab plants                         list the plants and their presets
+  pendulab plants show ip02-sip           parameters, state order, linearization, poles
+  pendulab plants show ip02-spg --preset long --set Mp=0.25 --json
+  pendulab tour                           a guided walk through pendulab
+"""
+
+#: command modules: each has ``add_parser(subparsers)`` registering its own ``run`` function
+COMMANDS = [plants_cmd, tour_cmd]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors in one line (exit 2), like every other error."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"pendulab: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="pendulab",
+        description="pendulab — a virtual control lab: plants, design, simulation, the lab.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"pendulab {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for module in COMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)
+    if run is None:
+        parser.print_help()
+        return 2
+    try:
+        return run(args)
+    except PendulabError as exc:
+        print(f"pendulab: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pendulab: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # noqa: BLE001 — the CLI promises one line, never a traceback
+        print(f"pendulab: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

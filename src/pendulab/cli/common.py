@@ -1,0 +1,68 @@
+"""Helpers shared by the CLI commands: JSON output, ``--set`` parsing, matrix printing."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert numpy arrays/scalars and complex numbers into JSON types (NaN → null)."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, complex | np.complexfloating):
+        return [to_jsonable(float(obj.real)), to_jsonable(float(obj.imag))]
+    if isinstance(obj, np.floating | float):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def print_json(obj: Any) -> None:
+    print(json.dumps(to_jsonable(obj), indent=2, ensure_ascii=False))
+
+
+def parse_sets(items: Sequence[str] | None) -> dict[str, float]:
+    """``["Mp=0.25", "Beq=5"]`` → ``{"Mp": 0.25, "Beq": 5.0}``; malformed items raise."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError(f"--set {item!r}: expected NAME=VALUE, e.g. --set Mp=0.25")
+        key, _, value = item.partition("=")
+        key = key.strip()
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise ParameterError(
+                f"--set {item!r}: value {value!r} of {key} is not a number"
+            ) from None
+    return out
+
+
+def format_matrix(name: str, M: Any, digits: int = 4) -> str:
+    arr = np.atleast_2d(np.asarray(M, dtype=float))
+    cells = [[f"{v:.{digits}g}" for v in row] for row in arr]
+    width = max((len(c) for row in cells for c in row), default=1)
+    lines = [f"{name} ="]
+    for row in cells:
+        lines.append("  [ " + "  ".join(c.rjust(width) for c in row) + " ]")
+    return "\n".join(lines)
+
+
+def format_complex(p: complex) -> str:
+    if abs(p.imag) < 1e-12:
+        return f"{p.real:.6g}"
+    sign = "+" if p.imag >= 0 else "−"
+    return f"{p.real:.6g} {sign} {abs(p.imag):.6g}j"
