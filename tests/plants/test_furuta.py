@@ -27,27 +27,27 @@ from pendulab.plants.furuta import (
     furuta_chain,
     furuta_system,
 )
+from published import assert_matches_printed
 
 t = me.dynamicsymbols._t
-REL = 1e-3  # 0.1 %: the published matrices carry 4–6 significant figures
 
 # eq. 182–183 (state [θ1, θ2, θ̇1, θ̇2]); A(3,2), A(4,2) positive as in eq. 182
-A_182 = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [0, 36.8369, 0, 0], [0, 73.53, 0, 0]])
-B_183 = np.array([[0], [0], [202.016], [180.625]])
-# eq. 186–188 (ADAMS, state [θ̇1, θ1, θ̇2, θ2]); the ±6e-15 entries are ADAMS round-off of zeros
-A_186 = np.array([[0, -6.4e-15, 0, 37.7345], [1, 0, 0, 0], [0, -6.3e-15, 0, 74.7420], [0, 0, 1, 0]])
-B_187 = np.array([[205.6364], [0], [185.0149], [0]])
-C_188 = np.array([[0, 1, 0, 0], [0, -6.1e-17, 0, 1], [1, 0, 0, 0], [-6.1e-17, 0, 1, 0]])
+A_182 = [["0", "0", "1", "0"], ["0", "0", "0", "1"], ["0", "36.8369", "0", "0"],
+         ["0", "73.53", "0", "0"]]
+B_183 = [["0"], ["0"], ["202.016"], ["180.625"]]
+# eq. 186–188 (ADAMS, state [θ̇1, θ1, θ̇2, θ2]). The printed −6.4e-15, −6.3e-15 (A) and −6.1e-17 (C)
+# are ADAMS's round-off of exact zeros (∂/∂θ1 of a model in which θ1 is cyclic; a permutation
+# matrix); they are compared as "0" to 1e-12.
+A_186 = [["0", "0", "0", "37.7345"], ["1", "0", "0", "0"], ["0", "0", "0", "74.7420"],
+         ["0", "0", "1", "0"]]
+B_187 = [["205.6364"], ["0"], ["185.0149"], ["0"]]
+C_188 = np.array([[0, 1, 0, 0], [0, 0, 0, 1], [1, 0, 0, 0], [0, 0, 1, 0]], dtype=float)
 # x_vp = P x: [θ̇1, θ1, θ̇2, θ2] from [θ1, θ2, θ̇1, θ̇2]
 P_VP = np.array([[0, 0, 1, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 1, 0, 0]], dtype=float)
 
 
-def _rel_close(ours: np.ndarray, published: np.ndarray, rel: float) -> None:
-    """Entries printed as exact 0/1 or as round-off (|x| < 1e-12) must be those; others within rel."""
-    ours, published = np.asarray(ours, float), np.asarray(published, float)
-    tiny = np.abs(published) < 1e-12
-    np.testing.assert_allclose(ours[tiny], 0.0, atol=1e-12)
-    np.testing.assert_allclose(ours[~tiny], published[~tiny], rtol=rel)
+def _vp(entry: str, where: tuple[int, int]) -> float:
+    return float((A_186 if entry == "A" else B_187)[where[0]][where[1]])
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +80,8 @@ def test_table2_reproduces_eq_182_183(table2: FurutaPendulum) -> None:
     (ours: 36.83688, 73.53005, 202.01567, 180.62471)."""
     lin = table2.linearize()
     assert table2.params.is_slender_rod
-    _rel_close(lin.A, A_182, REL)
-    _rel_close(lin.B, B_183, REL)
+    assert_matches_printed(lin.A, A_182, what="Furuta A, eq. 182")
+    assert_matches_printed(lin.B, B_183, what="Furuta B, eq. 183")
     np.testing.assert_allclose(lin.C, [[1, 0, 0, 0], [0, 1, 0, 0]])
     np.testing.assert_allclose(lin.D, 0.0)
 
@@ -147,10 +147,14 @@ def test_virtual_prototype_reproduces_eq_186_188(vp: FurutaPendulum) -> None:
     lin = vp.linearize()
     A_vp = P_VP @ np.asarray(lin.A) @ P_VP.T
     B_vp = P_VP @ np.asarray(lin.B)
-    _rel_close(A_vp, A_186, 1.1e-3)
-    _rel_close(B_vp, B_187, 1.1e-3)
+    assert_matches_printed(A_vp, A_186, rel=1.1e-3, what="virtual prototype A, eq. 186")
+    assert_matches_printed(B_vp, B_187, rel=1.1e-3, what="virtual prototype B, eq. 187")
+    zeros = np.array(A_186, dtype=float) == 0
+    np.testing.assert_allclose(A_vp[zeros], 0.0, atol=1e-12)
     # eq. 188 maps [θ̇1, θ1, θ̇2, θ2] to y = [θ1, θ2, θ̇1, θ̇2]; our outputs are its first two rows
     np.testing.assert_allclose(C_188[:2] @ P_VP, np.asarray(lin.C), atol=1e-16)
+    # and 0.1 % alone would not pass: B(1) is 0.105 % off
+    assert abs(B_vp[0, 0] / _vp("B", (0, 0)) - 1) > 1e-3
 
 
 def test_virtual_prototype_residual_is_the_cad_arm_length() -> None:
@@ -163,7 +167,8 @@ def test_virtual_prototype_residual_is_the_cad_arm_length() -> None:
     * L1 = c/(l2 m2) and L1 = √((J0 − I1yy − I2xx − m1 l1²)/m2), two independent routes, agree to
       1e-5 at 0.21630 m — 0.14 % longer than Table 2's 0.216 m.
     """
-    a14, a34, b1, b3 = A_186[0, 3], A_186[2, 3], B_187[0, 0], B_187[2, 0]
+    a14, a34 = _vp("A", (0, 3)), _vp("A", (2, 3))
+    b1, b3 = _vp("B", (0, 0)), _vp("B", (2, 0))
     p = FurutaParams()
     G = a14 / b3
     r0, r2 = a34 / a14, b1 / b3
@@ -185,7 +190,7 @@ def test_table4_as_labelled_does_not_reproduce_eq_186() -> None:
     labelled = FurutaPendulum(FurutaParams().replace(**TABLE4))
     lin = labelled.linearize()
     B_vp = P_VP @ np.asarray(lin.B)
-    assert abs(B_vp[0, 0] / B_187[0, 0] - 1) > 2e-2
+    assert abs(B_vp[0, 0] / _vp("B", (0, 0)) - 1) > 2e-2
 
 
 # -- the dissertation's closed forms --------------------------------------------------------------
