@@ -70,17 +70,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import sympy as sp
-import sympy.physics.mechanics as me
 
 from ..errors import ParameterError
-from ..mechanics.newton_euler import RevoluteJoint
-from ..mechanics.system import MechanicalSystem, coordinate
 from .base import LagrangianPlant, Signal
 from .params import Parameters, Preset, param
+
+if TYPE_CHECKING:  # sympy is imported where the equations are built, not by ``import pendulab``
+    import sympy as sp
+
+    from ..mechanics.newton_euler import RevoluteJoint
+    from ..mechanics.system import MechanicalSystem
 
 _DISS = "Moura 2021, Table 2"
 _CAD = "Moura 2021, Table 4 (SolidWorks)"
@@ -209,6 +211,8 @@ class FurutaParams(Parameters):
 
 
 def _symbols(slender: bool) -> dict[str, sp.Symbol]:
+    import sympy as sp
+
     names = list(FurutaParams.names())
     if slender:
         names = [n for n in names if not n.startswith("I")] + ["Upsilon1", "Upsilon2"]
@@ -217,6 +221,8 @@ def _symbols(slender: bool) -> dict[str, sp.Symbol]:
 
 def _inertias(P: dict[str, sp.Symbol], slender: bool) -> tuple[tuple[sp.Expr, ...], ...]:
     """(Ixx, Iyy, Izz) of the arm and of the pendulum; slender rod: (0, Υ, Υ) (section 4.5)."""
+    import sympy as sp
+
     if slender:
         z = sp.Integer(0)
         return (z, P["Upsilon1"], P["Upsilon1"]), (z, P["Upsilon2"], P["Upsilon2"])
@@ -230,6 +236,11 @@ def furuta_system(slender: bool = False) -> MechanicalSystem:
     (``Upsilon1``, ``Upsilon2``); the result is then not the plant's own system but the model whose
     linearization is eqs 178–179.
     """
+    import sympy as sp
+    import sympy.physics.mechanics as me
+
+    from ..mechanics.system import MechanicalSystem, coordinate
+
     P = _symbols(slender)
     th1 = coordinate("theta1", "rad", "arm angle about the vertical")
     th2 = coordinate("theta2", "rad", "pendulum angle from upright about the arm axis")
@@ -272,6 +283,11 @@ def furuta_chain(slender: bool = False) -> tuple[tuple[RevoluteJoint, ...], tupl
     symbols as :func:`furuta_system` (same ``slender`` choice). Joint 2 sits at L1 along x̂1 and is
     reached by the fixed rotations −90° about ŷ and 180° about x̂ (eq. 61).
     """
+    import sympy as sp
+
+    from ..mechanics.newton_euler import RevoluteJoint
+    from ..mechanics.system import coordinate
+
     P = _symbols(slender)
     th1 = coordinate("theta1", "rad", "arm angle about the vertical")
     th2 = coordinate("theta2", "rad", "pendulum angle from upright about the arm axis")
