@@ -16,6 +16,7 @@ from .base import CompiledPlant, LagrangianPlant, Plant, Signal
 from .cart_pendulum import CartPendulum
 from .dc_motor import DCMotor
 from .double_pendulum_cart import DoublePendulumCart
+from .furuta import FurutaPendulum
 from .ip02 import IP02SIP, IP02SPG, IP02Cart
 from .params import Parameters, Preset, param
 
@@ -38,6 +39,7 @@ for _cls in (
     CartPendulum,
     DCMotor,
     DoublePendulumCart,
+    FurutaPendulum,
 ):
     register(_cls)
 
