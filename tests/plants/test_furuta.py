@@ -180,6 +180,9 @@ def test_virtual_prototype_residual_is_the_cad_arm_length() -> None:
     L1_coupling = c / (G / p.g)
     L1_inertia = math.sqrt((J0 - TABLE4["I1yy"] - TABLE4["I2xx"] - p.m1 * p.l1**2) / p.m2)
     assert L1_coupling == pytest.approx(L1_inertia, rel=1e-5)
+    # with Table 4's I1zz as the arm's vertical-axis inertia the two routes disagree by 0.8 %
+    L1_zz = math.sqrt((J0 - TABLE4["I1zz"] - TABLE4["I2xx"] - p.m1 * p.l1**2) / p.m2)
+    assert abs(L1_zz / L1_coupling - 1) > 5e-3
     assert L1_coupling == pytest.approx(0.21630, abs=5e-5)
     assert L1_coupling / p.L1 - 1 == pytest.approx(1.4e-3, abs=1e-4)
 
