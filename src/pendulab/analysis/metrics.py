@@ -274,12 +274,28 @@ def step_response_exact(sys: Any, t: ArrayLike, *, output: int = 0, input: int =
     n = A.shape[0]
     if n == 0:
         return np.full(tt.shape, D[output, input])
+    if tt.ndim != 1 or tt.size == 0 or np.any(np.diff(tt) < 0) or tt[0] < 0:
+        raise ShapeError("t must be a non-empty, non-decreasing 1-D array of times ≥ 0")
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = A
     M[:n, n] = B[:, input]
-    E = expm(M[None, :, :] * tt.reshape(-1, 1, 1))
-    x = E[:, :n, n]
-    return x @ C[output] + D[output, input]
+    # z(t) = expm(M t) e_{n+1}, propagated step by step: z(t_k+1) = expm(M Δt_k) z(t_k). One small
+    # exponential per distinct step (cheap: ‖M Δt‖ is small), instead of expm(M t) at large t.
+    z = np.zeros((tt.size, n + 1))
+    z0 = np.zeros(n + 1)
+    z0[n] = 1.0
+    z[0] = expm(M * tt[0]) @ z0 if tt[0] > 0 else z0
+    steps = np.diff(tt)
+    cache: dict[float, np.ndarray] = {}
+    for k, h in enumerate(steps):
+        # steps of a uniform grid differ by rounding (~1e-14 s): share one exponential per 1e-10
+        key = float(f"{h:.10e}")
+        E = cache.get(key)
+        if E is None:
+            E = expm(M * key)
+            cache[key] = E
+        z[k + 1] = E @ z[k]
+    return z[:, :n] @ C[output] + D[output, input]
 
 
 def _time_grid(sys: Any) -> NDArray[np.float64]:
@@ -297,18 +313,20 @@ def _time_grid(sys: Any) -> NDArray[np.float64]:
     fast = float(np.max(np.abs(p)))
     t_end = 12.0 / slow
     h = 1.0 / (40.0 * fast)
-    # lightly damped modes keep oscillating over the whole record: resolve them to the end
-    osc = p[np.abs(p.imag) > 0]
-    h_late = 1.0 / (40.0 * float(np.max(np.abs(osc.imag)))) if osc.size else np.inf
-    n_uniform = t_end / h
-    if n_uniform <= 40000:
-        return np.linspace(0.0, t_end, int(math.ceil(n_uniform)) + 1)
-    t1 = 40.0 / float(np.min(-p.real[np.abs(p) >= 0.5 * fast]))
-    head = np.linspace(0.0, min(t1, t_end), 8001)
-    if math.isfinite(h_late) and (t_end - head[-1]) / h_late <= 60000:
-        tail = np.linspace(head[-1], t_end, int(math.ceil((t_end - head[-1]) / h_late)) + 1)
+    if t_end / h <= 40000:
+        return np.linspace(0.0, t_end, int(math.ceil(t_end / h)) + 1)
+    # stiff: a fine head while the fast modes (|p| ≥ fast/2) decay by e^−40, then a uniform tail
+    # that resolves the remaining modes with 40 points per 1/|p|
+    fast_set = np.abs(p) >= 0.5 * fast
+    t1 = min(40.0 / float(np.min(-p.real[fast_set])), t_end)
+    head = np.linspace(0.0, t1, min(int(math.ceil(t1 / h)), 200000) + 1)
+    rest = np.abs(p[~fast_set])
+    h_tail = 1.0 / (40.0 * float(np.max(rest))) if rest.size else (t_end - t1) / 2000
+    n_tail = (t_end - t1) / h_tail
+    if n_tail <= 100000:
+        tail = np.linspace(t1, t_end, max(int(math.ceil(n_tail)), 10) + 1)
     else:
-        tail = np.geomspace(head[-1], t_end, 20001)
+        tail = np.geomspace(t1, t_end, 20001)
     return np.unique(np.concatenate([head, tail]))
 
 
