@@ -1,0 +1,107 @@
+"""Shared pieces of the classical (SISO) designs: plant checks, closed loops, specification rows."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..analysis.linear import stability_margins
+from ..analysis.metrics import StepMetrics, lti_step_metrics
+from ..errors import DesignError, SpecificationError
+from .result import SpecCheck
+
+#: relative tolerance under which a polynomial coefficient counts as zero
+_ZERO_RTOL = 1e-10
+
+
+def positive(name: str, value: float, unit: str) -> float:
+    """A positive finite float, else SpecificationError naming the value and the range."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise SpecificationError(f"{name} = {value!r} must be a number ({unit})") from exc
+    if not (math.isfinite(v) and v > 0.0):
+        raise SpecificationError(f"{name} = {value!r} {unit} must be positive and finite (> 0)")
+    return v
+
+
+def siso_tf(plant: Any, what: str = "plant") -> Any:
+    """The plant as a continuous SISO ``control.TransferFunction`` (TF or StateSpace accepted)."""
+    import control
+
+    if not isinstance(plant, control.LTI):
+        raise DesignError(
+            f"{what} must be a python-control TransferFunction or StateSpace; got "
+            f"{type(plant).__name__} (for an IP02 cart use get_plant('ip02-cart').position_tf())"
+        )
+    if plant.ninputs != 1 or plant.noutputs != 1:
+        raise DesignError(f"{what} must be SISO; got {plant.noutputs} outputs × {plant.ninputs} inputs")
+    if not plant.isctime():
+        raise DesignError(f"{what} must be continuous-time (dt = 0); got dt = {plant.dt}")
+    # drop exactly cancelling pole–zero pairs (e.g. an unobservable angle state of a speed output)
+    G = control.minreal(control.tf(plant), verbose=False)
+    num = np.trim_zeros(np.asarray(G.num[0][0], dtype=float), "f")
+    den = np.trim_zeros(np.asarray(G.den[0][0], dtype=float), "f")
+    if num.size == 0:
+        raise DesignError(f"{what} is identically zero")
+    return control.tf(num, den)
+
+
+def _poly(G: Any) -> tuple[np.ndarray, np.ndarray]:
+    num = np.asarray(G.num[0][0], dtype=float)
+    den = np.asarray(G.den[0][0], dtype=float)
+    return num / den[0], den / den[0]
+
+
+def integrator_and_pole(G: Any, what: str) -> tuple[float, float]:
+    """(g, p) of a plant of the form g / (s (s + p)) — thesis eq. 2.7 / 1.10, position of the cart.
+
+    Raises DesignError naming the structure found when the plant has zeros, a different order, or
+    no pole at the origin.
+    """
+    num, den = _poly(G)
+    if num.size != 1 or den.size != 3 or abs(den[2]) > _ZERO_RTOL * max(abs(den[1]), 1.0):
+        raise DesignError(
+            f"{what} must have the form g/(s(s+p)) (thesis eq. 2.7: two poles, one at s = 0, no "
+            f"zeros); got numerator {num.tolist()} and denominator {den.tolist()}"
+        )
+    return float(num[0]), float(den[1])
+
+
+def closed_loop_error_feedback(C: Any, G: Any, *, y: str, u: str, r: str) -> Any:
+    """Unity negative feedback u = C(s)(r − y), y = G(s)u, as a StateSpace r → [y, u]."""
+    import control
+
+    Cs = control.ss(C, inputs="e", outputs="u", name="C")
+    Gs = control.ss(G, inputs="u", outputs="y", name="G")
+    junction = control.summing_junction(inputs=["r", "-y"], output="e")
+    ic = control.interconnect([Cs, Gs, junction], inplist=["r"], outlist=["y", "u"])
+    return control.ss(ic.A, ic.B, ic.C, ic.D, inputs=[r], outputs=[y, u])
+
+
+def stable_or_raise(cl: Any, method: str) -> None:
+    p = np.asarray(cl.poles(), dtype=complex)
+    if np.any(p.real >= 0.0):
+        raise DesignError(
+            f"the {method} design gives an unstable closed loop (poles {np.round(p, 6).tolist()})"
+        )
+
+
+def response(cl: Any, *, band: float = 0.02) -> StepMetrics:
+    """Unit-step metrics of output 0 of the closed loop, exact final value."""
+    return lti_step_metrics(cl, output=0, settling_band=band)
+
+
+def margin_rows(
+    loop: Any, *, wc: float, pm_deg: float, rtol: float = 1e-3
+) -> tuple[tuple[SpecCheck, ...], Any]:
+    """Rows "gain crossover ωc" and "phase margin" (== spec within rtol) from the loop gain."""
+    m = stability_margins(loop)
+    rows = (
+        SpecCheck("gain crossover ωc", "==", wc, m.gain_crossover, "rad/s", rtol=rtol),
+        SpecCheck("phase margin", "==", pm_deg, m.phase_margin_deg if m.gain_crossover else None,
+                  "deg", rtol=rtol),
+    )
+    return rows, m

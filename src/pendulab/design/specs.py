@@ -1,0 +1,165 @@
+"""Time-domain specifications ↔ parameters of the standard second-order system.
+
+For ``T(s) = ωn² / (s² + 2ζωn s + ωn²)`` (thesis eq. 3.2), 0 < ζ < 1, the unit-step response has
+
+* overshoot  PO = 100·exp(−ζπ/√(1−ζ²)) %           thesis eq. 5.11 (printed without the minus sign,
+  a misprint: as printed PO > 100 % for every ζ > 0); slides ψ(ξ) = PO/100;
+* peak time  tp = π/(ωn√(1−ζ²)) = π/ωd             thesis eq. 5.12; slides "t = π/ωd";
+* settling time, three conventions — each source's is stated where it is used:
+
+  ``"thesis"``    ts = 4/(ζωn)                      thesis eq. 10.8. Eq. 10.7 prints ωn = 5/(ζ ts);
+                  the "5" is a misprint: eq. 10.8 has 4, and the published ωn = 2.63 rad/s and
+                  p1,2 = −1.8182 ± 1.9067j (eq. 10.9) for PO = 5 %, ts = 2.2 s need 4
+                  (σ = 4/2.2 = 1.81818). The usual reading is a 2 % band (e^−4 ≈ 1.8 %).
+  ``"slides"``    ts = −ln(ε)/(ζωn)                 slides, "Critérios de desempenho": the
+                  envelope e^(−σt) falls to the band ε at t_ε; σ_ε = −ln(ε)/t_ε.
+  ``"envelope"``  ts = −ln(ε√(1−ζ²))/(ζωn)          the exact envelope e^(−σt)/√(1−ζ²) of the
+                  error reaches ε (Franklin–Powell); tighter for small ζ.
+
+Inverse relations: ζ from PO (thesis eq. 5.13 / 10.6), ωn from tp (eq. 5.14, 5.15), ωn from ts
+(eq. 10.8). All functions validate their input and raise :class:`SpecificationError` naming the value
+and its admissible range.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from ..errors import SpecificationError
+
+__all__ = [
+    "SettlingConvention",
+    "zeta_from_overshoot",
+    "overshoot_from_zeta",
+    "omega_n_from_peak_time",
+    "peak_time_from",
+    "decay_rate_from_settling_time",
+    "omega_n_from_settling_time",
+    "settling_time_from",
+    "dominant_poles",
+]
+
+SettlingConvention = Literal["thesis", "slides", "envelope"]
+_CONVENTIONS = ("thesis", "slides", "envelope")
+
+
+def _positive(name: str, value: float, unit: str) -> float:
+    v = float(value)
+    if not (math.isfinite(v) and v > 0.0):
+        raise SpecificationError(f"{name} = {value!r} {unit} must be a positive finite number")
+    return v
+
+
+def _check_zeta(zeta: float, *, allow_one: bool = False) -> float:
+    z = float(zeta)
+    hi_ok = z <= 1.0 if allow_one else z < 1.0
+    if not (math.isfinite(z) and z > 0.0 and hi_ok):
+        rng = "0 < ζ ≤ 1" if allow_one else "0 < ζ < 1 (underdamped)"
+        raise SpecificationError(f"damping ratio ζ = {zeta!r} is outside the admissible range {rng}")
+    return z
+
+
+def _check_po(po_pct: float) -> float:
+    p = float(po_pct)
+    if not (math.isfinite(p) and 0.0 < p < 100.0):
+        raise SpecificationError(
+            f"percent overshoot PO = {po_pct!r} % is outside the admissible range 0 < PO < 100 % "
+            "(PO = 0 needs ζ ≥ 1, PO = 100 % needs ζ = 0)"
+        )
+    return p
+
+
+def zeta_from_overshoot(po_pct: float) -> float:
+    """ζ = |ln(PO/100)| / √(ln²(PO/100) + π²)   (thesis eq. 5.13 = eq. 10.6), PO in %, 0 < PO < 100.
+
+    Also the slides' ξ_p from ψ(ξ_p) = PO/100. PO = 10 % → ζ = 0.5912 (thesis: "0.59");
+    PO = 5 % → ζ = 0.6901 (thesis: "0.69").
+    """
+    lp = math.log(_check_po(po_pct) / 100.0)
+    return abs(lp) / math.sqrt(lp * lp + math.pi**2)
+
+
+def overshoot_from_zeta(zeta: float) -> float:
+    """PO = 100·exp(−ζπ/√(1−ζ²)) % (thesis eq. 5.11 with its missing minus sign restored)."""
+    z = _check_zeta(zeta)
+    return 100.0 * math.exp(-z * math.pi / math.sqrt(1.0 - z * z))
+
+
+def omega_n_from_peak_time(tp: float, zeta: float) -> float:
+    """ωn = π / (tp √(1−ζ²)) rad/s (thesis eq. 5.14); with ζ from eq. 5.13 this is eq. 5.15,
+    ωn = √(ln²(PO/100) + π²)/tp. tp in s."""
+    t = _positive("peak time tp", tp, "s")
+    z = _check_zeta(zeta)
+    return math.pi / (t * math.sqrt(1.0 - z * z))
+
+
+def peak_time_from(zeta: float, omega_n: float) -> float:
+    """tp = π/(ωn√(1−ζ²)) s (thesis eq. 5.12)."""
+    z = _check_zeta(zeta)
+    w = _positive("natural frequency ωn", omega_n, "rad/s")
+    return math.pi / (w * math.sqrt(1.0 - z * z))
+
+
+def _settling_factor(convention: str, band: float, zeta: float | None) -> float:
+    if convention not in _CONVENTIONS:
+        raise SpecificationError(
+            f"settling convention {convention!r} is unknown; allowed: {', '.join(_CONVENTIONS)}"
+        )
+    if convention == "thesis":
+        return 4.0
+    if not (0.0 < band < 1.0):
+        raise SpecificationError(f"settling band ε = {band!r} is outside 0 < ε < 1 (0.02 = 2 %)")
+    if convention == "slides":
+        return -math.log(band)
+    if zeta is None:
+        raise SpecificationError("the 'envelope' settling convention needs ζ")
+    z = _check_zeta(zeta)
+    return -math.log(band * math.sqrt(1.0 - z * z))
+
+
+def decay_rate_from_settling_time(
+    ts: float,
+    *,
+    convention: SettlingConvention = "thesis",
+    band: float = 0.02,
+    zeta: float | None = None,
+) -> float:
+    """σ = ζωn (1/s) needed to settle by ``ts`` (s): 4/ts (thesis eq. 10.8), −ln(ε)/ts (slides'
+    σ_ε), or −ln(ε√(1−ζ²))/ts (exact envelope; needs ζ). ``band`` is ignored by "thesis"."""
+    t = _positive("settling time ts", ts, "s")
+    return _settling_factor(convention, band, zeta) / t
+
+
+def omega_n_from_settling_time(
+    ts: float,
+    zeta: float,
+    *,
+    convention: SettlingConvention = "thesis",
+    band: float = 0.02,
+) -> float:
+    """ωn = σ/ζ rad/s with σ from :func:`decay_rate_from_settling_time` (thesis eq. 10.8 for the
+    default convention: ωn = 4/(ζ ts))."""
+    z = _check_zeta(zeta)
+    return decay_rate_from_settling_time(ts, convention=convention, band=band, zeta=z) / z
+
+
+def settling_time_from(
+    zeta: float,
+    omega_n: float,
+    *,
+    convention: SettlingConvention = "thesis",
+    band: float = 0.02,
+) -> float:
+    """ts (s) of the convention, from ζ and ωn (inverse of :func:`omega_n_from_settling_time`)."""
+    z = _check_zeta(zeta)
+    w = _positive("natural frequency ωn", omega_n, "rad/s")
+    return _settling_factor(convention, band, z) / (z * w)
+
+
+def dominant_poles(zeta: float, omega_n: float) -> tuple[complex, complex]:
+    """p1,2 = −ζωn ± jωn√(1−ζ²) (thesis eq. 10.3–10.4; the thesis calls √(1−ζ²) "β")."""
+    z = _check_zeta(zeta)
+    w = _positive("natural frequency ωn", omega_n, "rad/s")
+    wd = w * math.sqrt(1.0 - z * z)
+    return complex(-z * w, wd), complex(-z * w, -wd)
