@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import control
 import numpy as np
 import pytest
 
-import control
 from pendulab.control import PID, PV, LTICompensator, PlantSignature, StateFeedback
 from pendulab.errors import ParameterError, ShapeError, SimulationError, UnknownNameError
 
