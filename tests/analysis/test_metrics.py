@@ -150,3 +150,15 @@ def test_bad_input(kwargs: dict, err: type) -> None:
 def test_unstable_system_has_no_metrics() -> None:
     with pytest.raises(SpecificationError, match="not asymptotically stable"):
         lti_step_metrics(control.tf([1], [1, -1]))
+
+
+def test_settling_time_not_fooled_by_subnormal_tail():
+    """A response that decays into the subnormal range must not produce late band crossings
+    (found while building the reproduction report: cubic roots on pieces with ~1e-317 coefficients)."""
+    t = np.arange(0.0, 30.0, 1e-3)
+    y = 1.0 - np.exp(-t / 0.4) * np.cos(3 * t) * np.where(t < 25.0, 1.0, 0.0)
+    y = np.where(np.abs(y - 1.0) < 1e-305, 1.0 - 1e-317, y)
+    m = step_metrics(t, y, final_value=1.0)
+    exact = step_metrics(t, y, final_value=1.0, interpolation="linear")
+    assert m.settling_time == pytest.approx(exact.settling_time, abs=2e-3)
+    assert m.settling_time < 2.0

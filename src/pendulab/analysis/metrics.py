@@ -105,13 +105,18 @@ class _Curve:
 
     def __init__(self, t: NDArray[np.float64], yn: NDArray[np.float64], kind: str) -> None:
         self.t, self.yn, self.kind = t, yn, kind
-        self.spline = CubicSpline(t, yn) if kind == "cubic" else None
+        # Deviations below 1e-300 are flushed to the final value: spline pieces whose coefficients
+        # are subnormal make the polynomial root finder return spurious roots.
+        yc = np.where(np.abs(yn - 1.0) < 1e-300, 1.0, yn)
+        self.spline = CubicSpline(t, yc) if kind == "cubic" else None
 
     def crossings(self, level: float) -> NDArray[np.float64]:
         """All instants where ŷ(t) = level, increasing."""
         if self.spline is not None:
             r = np.asarray(self.spline.solve(level, extrapolate=False), dtype=float)
             r = r[np.isfinite(r)]
+            # keep only true roots (the root finder can return spurious ones on flat pieces)
+            r = r[np.abs(self.spline(r) - level) <= 1e-9 * max(1.0, abs(level))]
             return np.unique(r)
         d = self.yn - level
         out: list[float] = []
