@@ -1,0 +1,261 @@
+"""Batch runs: a Monte Carlo over parameter distributions, or a list of scenarios.
+
+:func:`monte_carlo` runs N copies of one scenario with plant parameters drawn from distributions
+(e.g. ±10 % masses) in the compiled kernel's parallel loop (numba threads over runs, all cores);
+:func:`run_many` runs a list of different :class:`~pendulab.sim.engine.Simulator` set-ups on a
+thread pool (the kernel releases the GIL).  Seeds are derived deterministically from one ``seed``
+with ``numpy.random.SeedSequence``; a progress bar goes to stderr when it is a terminal.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pendulab.errors import ParameterError, SimulationError, UnknownNameError, did_you_mean
+from pendulab.sim.engine import Simulator, _check_t_final
+from pendulab.sim.trajectory import Trajectory
+
+Distribution = tuple[str, float, float] | Callable[[np.random.Generator, int], np.ndarray]
+
+
+def _draw(name: str, dist: Distribution, nominal: float, rng: np.random.Generator, n: int) -> np.ndarray:
+    if callable(dist):
+        vals = np.asarray(dist(rng, n), dtype=float).reshape(-1)
+    else:
+        kind, a, b = dist
+        if kind == "relative_uniform":  # nominal·(1 + U(−a, a))
+            vals = nominal * (1.0 + rng.uniform(-a, a, n))
+        elif kind == "uniform":
+            vals = rng.uniform(a, b, n)
+        elif kind == "normal":
+            vals = rng.normal(a, b, n)
+        else:
+            allowed = ("relative_uniform", "uniform", "normal")
+            raise UnknownNameError(f"distribution {kind!r} for {name!r}{did_you_mean(str(kind), allowed)}")
+    if vals.shape != (n,) or not np.all(np.isfinite(vals)):
+        raise ParameterError(f"distribution of {name!r} must give {n} finite values")
+    return vals
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool | None) -> None:
+        self.total = total
+        self.on = sys.stderr.isatty() if enabled is None else enabled
+
+    def update(self, done: int) -> None:
+        if self.on:
+            w = 30
+            f = int(w * done / max(self.total, 1))
+            sys.stderr.write(f"\r[{'#' * f}{'.' * (w - f)}] {done}/{self.total}")
+            if done >= self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+@dataclass
+class BatchResult:
+    """Per-run outcomes of a batch: parameters, final state, status, events and peak |x|."""
+
+    params: dict[str, np.ndarray]
+    x_final: np.ndarray
+    status: np.ndarray  # "running" (completed), "stopped" (limit) or "non-finite"
+    t_end: np.ndarray
+    peak_abs_x: np.ndarray
+    n_events: np.ndarray
+    state_names: tuple[str, ...]
+    x: np.ndarray | None = None  # (n_runs, n_samples, n_x) when recorded
+
+    def summary(self) -> dict[str, Any]:
+        """Fraction that completed within limits, and quantiles of the peak |state|."""
+        ok = (self.status == "running") & (self.n_events == 0)
+        q = np.nanpercentile(self.peak_abs_x, [5, 50, 95], axis=0)
+        return {
+            "n_runs": int(self.status.size),
+            "fraction_within_limits": float(ok.mean()),
+            "fraction_stopped": float((self.status == "stopped").mean()),
+            "fraction_diverged": float((self.status == "non-finite").mean()),
+            "peak_abs_x_p05": dict(zip(self.state_names, q[0].tolist())),
+            "peak_abs_x_median": dict(zip(self.state_names, q[1].tolist())),
+            "peak_abs_x_p95": dict(zip(self.state_names, q[2].tolist())),
+        }
+
+
+def monte_carlo(
+    plant: Any,
+    controller: Any,
+    *,
+    distributions: Mapping[str, Distribution],
+    n_runs: int,
+    t_final: float,
+    seed: int = 0,
+    keep_states: bool = False,
+    block: int = 256,
+    progress: bool | None = None,
+    **kwargs: Any,
+) -> BatchResult:
+    """Run ``n_runs`` copies of the scenario with parameters drawn from ``distributions``.
+
+    distributions : name → ("relative_uniform", a, _) for nominal·(1 + U(−a, a)), ("uniform", lo,
+        hi), ("normal", mean, std), or a callable (rng, n) → values.  Values are validated by the
+        plant (``with_params``).  Other keyword arguments are those of :class:`Simulator`;
+        pokes and parameter-change events are not supported in a Monte Carlo batch.
+    """
+    from pendulab.sim._kernel import run_batch
+
+    if not isinstance(n_runs, int) or n_runs < 1:
+        raise SimulationError(f"n_runs={n_runs!r} must be an integer >= 1")
+    proto = Simulator(plant, controller, seed=seed, **kwargs)
+    if proto._actions or proto._users:
+        raise SimulationError("monte_carlo supports neither pokes/parameter changes nor user signals")
+    N = _check_t_final(t_final, proto.dt)
+    names = proto.param_names
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    P = np.tile(proto.p, (n_runs, 1))
+    drawn: dict[str, np.ndarray] = {}
+    for name, dist in distributions.items():
+        if name not in names:
+            raise UnknownNameError(f"parameter {name!r} of {plant.name}{did_you_mean(name, names)}")
+        j = names.index(name)
+        drawn[name] = _draw(name, dist, float(proto.p[j]), rng, n_runs)
+        P[:, j] = drawn[name]
+    for i in range(n_runs):  # the plant validates every drawn set
+        try:
+            plant.with_params(**{k: float(v[i]) for k, v in drawn.items()})
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"run {i}: drawn parameters rejected by {plant.name}: {exc}") from None
+    from pendulab.sim.engine import _count_multiples
+
+    run_seeds = np.random.SeedSequence(seed).spawn(n_runs)
+    nx, nu, nc, nr = proto.n_x, proto.n_u, proto.R.n_c, proto.R.n_r
+    R = proto.R
+    stride = proto.stride
+    n_rec = _count_multiples(0, N, stride)
+    n_noise = _count_multiples(0, N, proto.m) if (R.discrete and np.any(proto.n_std > 0)) else 0
+    xs_all = np.empty((n_runs, n_rec + 1, nx)) if keep_states else None
+    xf = np.empty((n_runs, nx))
+    st = np.empty(n_runs, dtype=np.int64)
+    kend = np.empty(n_runs, dtype=np.int64)
+    nev = np.empty(n_runs, dtype=np.int64)
+    peak = np.empty((n_runs, nx))
+    bar = _Progress(n_runs, progress)
+    chunk = max(1, min(int(block), n_runs))
+    for b0 in range(0, n_runs, chunk):
+        idx = np.arange(b0, min(n_runs, b0 + chunk))
+        nb = int(idx.size)
+
+        def rep(a: np.ndarray, nb: int = nb) -> np.ndarray:
+            return np.ascontiguousarray(np.repeat(a[None, ...], nb, axis=0))
+
+        x, ist = rep(proto.x), rep(proto.ist)
+        if n_noise:
+            noise = np.ascontiguousarray(
+                np.stack([np.random.default_rng(run_seeds[i]).standard_normal((n_noise, nx)) for i in idx])
+            )
+        else:
+            noise = np.zeros((nb, 0, nx))
+        rec = [np.empty((nb, n_rec, w)) for w in (nx, nu, nu, nx, nr, nc)]
+        ev = np.zeros((nb, proto.max_events, 4))
+        run_batch(
+            proto._rhs,
+            np.ascontiguousarray(P[idx]),
+            x,
+            rep(proto.xc),
+            rep(proto.uh),
+            rep(proto.ym),
+            rep(proto.rs),
+            ist,
+            proto.dt,
+            proto.substeps,
+            proto.m,
+            N,
+            1e-9 * proto.dt,
+            proto.n_q,
+            R.A,
+            R.B,
+            R.C,
+            R.D,
+            R.u_min,
+            R.u_max,
+            R.aw,
+            proto.spec,
+            proto.table,
+            np.zeros((1, 1)),
+            R.n_r,
+            proto.sat,
+            proto.dead,
+            proto.fr_q,
+            proto.fr_v,
+            proto.fr_par,
+            proto.q_step,
+            proto.n_std,
+            noise,
+            rep(proto.dbuf),
+            proto.dly,
+            proto.vf_pos,
+            proto.vf_vel,
+            proto.vf_mat,
+            rep(proto.vf_state),
+            proto.cam_mask,
+            proto.cam_fps,
+            rep(proto.cam_hold),
+            proto.lim_lo,
+            proto.lim_hi,
+            proto.lim_act,
+            rep(proto.lim_in),
+            ev,
+            stride,
+            *rec,
+        )
+        rx = rec[0]
+        for j, i in enumerate(idx.tolist()):
+            nr_j = min(int(ist[j, 7]), n_rec)
+            seen = np.vstack([rx[j, :nr_j], x[j][None, :]])
+            peak[i] = np.abs(seen).max(axis=0)
+            if xs_all is not None:
+                xs_all[i, : nr_j + 1] = seen
+                xs_all[i, nr_j + 1 :] = np.nan  # after a stop: no samples (marked by status)
+        xf[idx] = x
+        st[idx] = ist[:, 4]
+        kend[idx] = ist[:, 0]
+        nev[idx] = ist[:, 3]
+        bar.update(int(idx[-1]) + 1)
+    status = np.array(["running", "stopped", "non-finite"])[st]
+    return BatchResult(
+        params=drawn,
+        x_final=xf,
+        status=status,
+        t_end=kend * proto.dt,
+        peak_abs_x=peak,
+        n_events=nev,
+        state_names=proto.sig.state_names,
+        x=xs_all,
+    )
+
+
+def run_many(
+    simulators: Sequence[Simulator],
+    t_final: float,
+    *,
+    workers: int | None = None,
+    progress: bool | None = None,
+) -> list[Trajectory]:
+    """Run a list of prepared simulators to ``t_final`` on a thread pool (one per core)."""
+    n = [_check_t_final(t_final, s.dt) for s in simulators]
+    bar = _Progress(len(simulators), progress)
+    done = [0]
+
+    def one(i: int) -> Trajectory:
+        simulators[i].advance(n[i])
+        done[0] += 1
+        bar.update(done[0])
+        return simulators[i].trajectory()
+
+    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        return list(pool.map(one, range(len(simulators))))

@@ -1,0 +1,677 @@
+"""The simulation engine: fixed-step RK4 at dt, controllers at their own sample time, ZOH.
+
+:class:`Simulator` owns every piece of state of a run (plant state, controller state, held input,
+measurement chain, event flags, random stream) and advances it in chunks with :meth:`Simulator.advance`;
+the compiled loop is :mod:`pendulab.sim._kernel`.  A run cut into chunks of any size gives the same
+samples, bit for bit, as one whole run (a test checks it) — the real-time lab relies on that.
+:func:`simulate` builds a Simulator, runs it to ``t_final`` and returns the :class:`Trajectory`.
+
+Integration.  Classical RK4 at dt (default 1 ms).  A continuous law's state is integrated with the
+plant's (the law is evaluated at every Runge–Kutta stage); a discrete law samples at t = k·T (T a
+multiple of dt), its output held in between.  Stiff parts are sub-stepped: with λ_max the largest
+eigenvalue magnitude of the linearized closed loop (plant linearization at its operating point,
+plus a continuous law), each step is split into n = ceil(λ_max·dt / 0.25) RK4 sub-steps so that
+|λ h| ≤ 0.25, well inside RK4's stability interval (|λ h| < 2.785 on the real axis) and accurate —
+the DC motor's armature (L/R ≈ 69 µs) needs this at 1 ms.
+
+Reference mode (``method="reference"``): scipy's DOP853 at rtol = atol = 1e-12 on the same closed
+loop, integrated piecewise between sample instants, signal breakpoints, pokes and parameter changes.
+It is an independent path (numpy/scipy, not the compiled loop) for validation; it does not support
+friction or the measurement-side non-idealities (it raises instead).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from pendulab.control.base import ControlLaw, PlantSignature, Realization
+from pendulab.errors import ParameterError, ShapeError, SimulationError, UnknownNameError, did_you_mean
+from pendulab.sim import signals as sg
+from pendulab.sim.events import Event, Limit
+from pendulab.sim.nonideal import NonIdealities
+from pendulab.sim.trajectory import Trajectory
+
+#: |λ h| bound for the automatic sub-stepping
+STIFF_LAMBDA_H = 0.25
+_TOL = 1e-9  # breakpoints within _TOL·dt of a grid point count as on it
+
+_EV_KIND = {1: "mark", 2: "stop", 3: "non-finite"}
+
+
+class OpenLoop(ControlLaw):
+    """No controller: the plant input is the reference signal itself (u = r, n_r = n_u)."""
+
+    def continuous(self, sig: PlantSignature):  # type: ignore[no-untyped-def]
+        n = sig.n_u
+        D = np.hstack([np.eye(n), np.zeros((n, sig.n_x))])
+        return np.zeros((0, 0)), np.zeros((0, n + sig.n_x)), np.zeros((n, 0)), D, np.zeros(0), n
+
+
+def _resolve_coordinate(plant: Any, which: str | int, what: str) -> int:
+    coords = tuple(plant.coordinates)
+    if isinstance(which, str):
+        if which not in coords:
+            raise UnknownNameError(
+                f"{what}: {which!r} is not a coordinate of {plant.name}{did_you_mean(which, coords)}"
+            )
+        return coords.index(which)
+    if isinstance(which, (int, np.integer)) and 0 <= int(which) < len(coords):
+        return int(which)
+    raise UnknownNameError(f"{what}: coordinate {which!r} must be a name or index of {coords}")
+
+
+def _resolve_state(plant: Any, which: str | int, what: str) -> int:
+    names = tuple(plant.state_names)
+    if isinstance(which, str):
+        if which not in names:
+            raise UnknownNameError(
+                f"{what}: {which!r} is not a state of {plant.name}{did_you_mean(which, names)}"
+            )
+        return names.index(which)
+    if isinstance(which, (int, np.integer)) and 0 <= int(which) < len(names):
+        return int(which)
+    raise UnknownNameError(f"{what}: state {which!r} must be a name or index of {names}")
+
+
+def _count_multiples(k0: int, n: int, m: int) -> int:
+    """How many k in [k0, k0 + n) are multiples of m."""
+    return -((-(k0 + n)) // m) - (-((-k0) // m))
+
+
+def _check_dt(dt: float) -> float:
+    try:
+        d = float(dt)
+    except (TypeError, ValueError):
+        raise SimulationError(f"dt={dt!r} is not a number; give the step in s (> 0)") from None
+    if not math.isfinite(d) or d <= 0.0:
+        raise SimulationError(f"dt={dt!r} s must be finite and > 0 (default 1e-3)")
+    return d
+
+
+def sample_ratio(T: float, dt: float) -> int:
+    """m = T/dt as an integer, or SimulationError when T is not a multiple of dt."""
+    m = round(T / dt)
+    if m < 1 or abs(m * dt - T) > 1e-9 * T:
+        raise SimulationError(
+            f"controller sample time T={T!r} s is not a multiple of dt={dt!r} s; "
+            f"choose dt = T/n (e.g. dt={T / max(1, math.ceil(T / dt)):.6g} s)"
+        )
+    return int(m)
+
+
+class Simulator:
+    """One run of a plant in closed loop, advanced step by step in chunks.
+
+    Parameters
+    ----------
+    plant : a pendulab plant (see :mod:`pendulab.plants`).
+    controller : a law from :mod:`pendulab.control`, or None for open loop (u = reference).
+    x0 : initial state (n_x,), default zeros.
+    reference : a :class:`~pendulab.sim.signals.Signal`, a number, or one per reference channel.
+    disturbances : forces (:func:`~pendulab.sim.signals.force_pulse`, :class:`Force`), pokes and
+        parameter changes.
+    nonideal : :class:`~pendulab.sim.nonideal.NonIdealities` (all off by default).
+    limits : :class:`~pendulab.sim.events.Limit` objects.
+    dt : RK4 step in s.  substeps : "auto" (from the stiffest eigenvalue) or an integer ≥ 1.
+    seed : seed of the measurement noise (recorded in the metadata; None draws one).
+    record_stride : record every k-th step.
+    """
+
+    def __init__(
+        self,
+        plant: Any,
+        controller: ControlLaw | None = None,
+        *,
+        x0: Sequence[float] | np.ndarray | None = None,
+        reference: sg.Signal | float | Sequence[sg.Signal | float] | None = None,
+        disturbances: Sequence[sg.Force | sg.Poke | sg.ParameterChange] = (),
+        nonideal: NonIdealities | None = None,
+        limits: Sequence[Limit] = (),
+        dt: float = 1e-3,
+        substeps: int | str = "auto",
+        seed: int | None = None,
+        record_stride: int = 1,
+        max_events: int = 64,
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
+        self.plant = plant
+        self.dt = _check_dt(dt)
+        c = plant.compiled
+        self._rhs = c.rhs
+        self.n_x, self.n_u, self.n_q = int(c.n_x), int(c.n_u), int(c.n_q)
+        self.p = np.ascontiguousarray(np.array(c.p, dtype=np.float64))
+        self.param_names = tuple(c.param_names)
+        self.law = OpenLoop() if controller is None else controller
+        if not isinstance(self.law, ControlLaw):
+            raise SimulationError(
+                f"controller must be a pendulab.control law or None; got {type(controller).__name__}"
+            )
+        self.sig = PlantSignature.of(plant)
+        self.nonideal = NonIdealities() if nonideal is None else nonideal
+        if not isinstance(self.nonideal, NonIdealities):
+            raise SimulationError("nonideal must be a pendulab.sim.nonideal.NonIdealities")
+        if not isinstance(record_stride, int) or record_stride < 1:
+            raise SimulationError(f"record_stride={record_stride!r} must be an integer >= 1")
+        self.stride = record_stride
+        self._realize()
+        # -- state -------------------------------------------------------------------------------
+        x = np.zeros(self.n_x) if x0 is None else np.array(x0, dtype=np.float64).reshape(-1)
+        if x.shape != (self.n_x,):
+            raise ShapeError(f"x0 must have {self.n_x} entries {self.sig.state_names}; got shape {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ParameterError(f"x0={x.tolist()} must be finite")
+        self.x = np.ascontiguousarray(x)
+        self.xc = np.zeros(self.R.n_c)
+        self.uh = np.zeros(self.n_u)
+        self.ym = np.ascontiguousarray(x.copy())
+        self.rs = np.zeros(self.R.n_r)
+        from pendulab.sim._kernel import IST_SIZE
+
+        self.ist = np.zeros(IST_SIZE, dtype=np.int64)
+        self.ist[2] = -1  # no camera frame yet
+        # -- signals, disturbances -----------------------------------------------------------------
+        self._forces: list[tuple[int, sg.Signal]] = []
+        self._actions: list[tuple[int, int, Any]] = []  # (step, order, action)
+        for i, d in enumerate(disturbances):
+            if isinstance(d, sg.Force):
+                self._forces.append((_resolve_coordinate(plant, d.coordinate, "force"), d.signal))
+            elif isinstance(d, (sg.Poke, sg.ParameterChange)):
+                self._actions.append((self._step_at(d.t), i, d))
+            else:
+                raise SimulationError(f"unknown disturbance {d!r}; use force_pulse, poke or parameter_change")
+        self._actions.sort(key=lambda a: (a[0], a[1]))
+        self.set_reference(reference)
+        self._nonideal_arrays()
+        self._limits = list(limits)
+        self._limit_arrays()
+        self.max_events = int(max_events)
+        self.ev = np.zeros((self.max_events, 4))
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.substeps = self._substeps(substeps)
+        self.metadata = dict(metadata or {})
+        self._rec: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "uc", "ua", "y", "r", "xc", "k")}
+        self._p_log: list[tuple[float, str, float]] = []
+        self._check_initial_limits()
+
+    # -- set-up helpers ---------------------------------------------------------------------------
+    def _step_at(self, t: float) -> int:
+        return int(math.ceil(float(t) / self.dt - _TOL))
+
+    def _realize(self) -> None:
+        R: Realization = self.law.realize(self.sig)
+        if R.discrete:
+            m = sample_ratio(R.sample_time, self.dt)
+        else:
+            m = 0
+        old = getattr(self, "R", None)
+        self.R, self.m = R, m
+        self._rev = self.law.revision
+        if old is not None:
+            if R.n_r != old.n_r:
+                raise ShapeError(f"the law now has {R.n_r} reference channels instead of {old.n_r}")
+            if R.n_c != old.n_c:
+                self.xc = np.zeros(R.n_c)  # a different controller order: its state restarts at 0
+
+    def set_reference(self, reference: sg.Signal | float | Sequence[sg.Signal | float] | None) -> None:
+        """Set the reference (applies from the next step on; the lab's slider calls this)."""
+        n_r = self.R.n_r
+        if reference is None:
+            chans: list[sg.Signal | None] = [None] * n_r
+        elif isinstance(reference, (sg.Signal, int, float, np.floating, np.integer)):
+            chans = [reference if isinstance(reference, sg.Signal) else sg.constant(float(reference))]
+        else:
+            chans = [r if isinstance(r, sg.Signal) else sg.constant(float(r)) for r in reference]
+        if reference is not None and len(chans) != n_r:
+            raise ShapeError(
+                f"{type(self.law).__name__} has {n_r} reference channel(s); got {len(chans)} signal(s)"
+            )
+        forces = [(self.R.n_r + q, s) for q, s in self._forces]
+        self.spec, self.table, self._users = sg.encode(chans, forces)
+        self._reference = reference
+
+    def _nonideal_arrays(self) -> None:
+        ni, n_u, n_x = self.nonideal, self.n_u, self.n_x
+        if ni.measures and not self.R.discrete:
+            raise SimulationError(
+                "measurement non-idealities (quantization, noise, delay, velocity filter, camera) act at "
+                "sample instants: give the controller a sample_time (e.g. sample_time=dt)"
+            )
+        self.sat = np.full(n_u, np.inf)
+        if ni.saturation is not None:
+            lim = ni.saturation.limit
+            self.sat[:] = np.broadcast_to(np.asarray(lim, dtype=float), (n_u,))
+        self.dead = np.zeros(n_u)
+        if ni.dead_band is not None:
+            self.dead[:] = np.broadcast_to(np.asarray(ni.dead_band.width, dtype=float), (n_u,))
+        fq, fv, fp = [], [], []
+        for f in ni.friction:
+            q = _resolve_coordinate(self.plant, f.coordinate, "friction")
+            v = self.sig.qd_index[q]
+            if v is None:
+                raise SimulationError(f"friction on {f.coordinate!r} needs its velocity as a state")
+            fq.append(q)
+            fv.append(int(v))
+            fp.append([float(f.coulomb), f.breakaway, float(f.v_window)])
+        self.fr_q = np.array(fq, dtype=np.int64)
+        self.fr_v = np.array(fv, dtype=np.int64)
+        self.fr_par = np.array(fp, dtype=np.float64).reshape(-1, 3)
+        self.q_step = np.zeros(n_x)
+        if ni.quantization is not None:
+            for k, v_ in ni.quantization.steps.items():
+                self.q_step[_resolve_state(self.plant, k, "quantization")] = float(v_)
+        self.n_std = np.zeros(n_x)
+        if ni.noise is not None:
+            for k, v_ in ni.noise.std.items():
+                self.n_std[_resolve_state(self.plant, k, "noise")] = float(v_)
+        self.dly = 0 if ni.delay is None else int(ni.delay.samples)
+        self.dbuf = np.zeros((self.dly + 1, n_x))
+        vp, vv = [], []
+        self.vf_mat = np.zeros(11)
+        if ni.velocity_filter is not None:
+            vf = ni.velocity_filter
+            for c in vf.coordinates:
+                q = _resolve_coordinate(self.plant, c, "velocity filter")
+                qi, qdi = self.sig.q_index[q], self.sig.qd_index[q]
+                if qi is None or qdi is None:
+                    raise SimulationError(
+                        f"velocity filter on {c!r} needs its position and velocity as states"
+                    )
+                vp.append(int(qi))
+                vv.append(int(qdi))
+            wf, z = float(vf.cutoff), float(vf.damping)
+            from scipy.signal import cont2discrete
+
+            Af = np.array([[0.0, 1.0], [-wf * wf, -2.0 * z * wf]])
+            Bf = np.array([[0.0], [1.0]])
+            Cf = np.array([[0.0, wf * wf]])
+            T_s = self.R.sample_time
+            Ad, Bd, Cd, Dd, _ = cont2discrete((Af, Bf, Cf, np.zeros((1, 1))), T_s, "bilinear")
+            ss = np.linalg.solve(np.eye(2) - Ad, Bd[:, 0])  # rest state for a constant input
+            self.vf_mat[:] = [
+                Ad[0, 0],
+                Ad[0, 1],
+                Ad[1, 0],
+                Ad[1, 1],
+                Bd[0, 0],
+                Bd[1, 0],
+                Cd[0, 0],
+                Cd[0, 1],
+                Dd[0, 0],
+                ss[0],
+                ss[1],
+            ]
+        self.vf_pos = np.array(vp, dtype=np.int64)
+        self.vf_vel = np.array(vv, dtype=np.int64)
+        self.vf_state = np.zeros((len(vp), 2))
+        self.cam_mask = np.zeros(n_x)
+        self.cam_fps = 0.0
+        if ni.camera is not None:
+            for s in ni.camera.states:
+                self.cam_mask[_resolve_state(self.plant, s, "camera")] = 1.0
+            self.cam_fps = float(ni.camera.fps)
+        self.cam_hold = np.zeros(n_x)
+
+    def _limit_arrays(self) -> None:
+        self.lim_lo = np.full(self.n_x, -np.inf)
+        self.lim_hi = np.full(self.n_x, np.inf)
+        self.lim_act = np.zeros(self.n_x, dtype=np.int64)
+        self.lim_in = np.zeros(self.n_x, dtype=np.int64)
+        self._lim_reason = [""] * self.n_x
+        for lim in self._limits:
+            if not isinstance(lim, Limit):
+                raise SimulationError(f"limits must be pendulab.sim.events.Limit objects; got {lim!r}")
+            i = _resolve_state(self.plant, lim.state, "limit")
+            if self.lim_act[i] != 0:
+                raise SimulationError(f"two limits on state {self.sig.state_names[i]!r}; give one")
+            self.lim_lo[i], self.lim_hi[i] = float(lim.lower), float(lim.upper)
+            self.lim_act[i] = 2 if lim.action == "stop" else 1
+            self._lim_reason[i] = lim.reason
+
+    def _check_initial_limits(self) -> None:
+        for i in range(self.n_x):
+            if self.lim_act[i] and not self.lim_lo[i] <= self.x[i] <= self.lim_hi[i]:
+                self.ev[0] = [0.0, i, self.lim_act[i], self.x[i]]
+                self.ist[3] = 1
+                self.lim_in[i] = 1
+                if self.lim_act[i] == 2:
+                    self.ist[4] = 1
+                break
+
+    def _substeps(self, substeps: int | str) -> int:
+        if substeps != "auto":
+            if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
+                raise SimulationError(f"substeps={substeps!r} must be 'auto' or an integer >= 1")
+            self.stiffness = float("nan")
+            return substeps
+        lin = self.plant.linearize()
+        A = np.asarray(lin.A, dtype=float)
+        Bp = np.asarray(lin.B, dtype=float)
+        R = self.R
+        if not R.discrete:
+            Dx = R.D[:, R.n_r :]
+            Bx = R.B[:, R.n_r :]
+            A = np.block([[A + Bp @ Dx, Bp @ R.C], [Bx, R.A]]) if R.n_c else A + Bp @ Dx
+        lam = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+        self.stiffness = lam
+        return max(1, int(math.ceil(lam * self.dt / STIFF_LAMBDA_H)))
+
+    # -- live changes ---------------------------------------------------------------------------
+    def set_parameter(self, name: str, value: float) -> None:
+        """Change a plant parameter from the next step on (validated by the plant)."""
+        if name not in self.param_names:
+            raise UnknownNameError(
+                f"parameter {name!r} of {self.plant.name}{did_you_mean(name, self.param_names)}"
+            )
+        v = float(value)
+        if not math.isfinite(v):
+            raise ParameterError(f"{name}={value!r} must be finite")
+        try:
+            self.plant.with_params(**{name: v})
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"{name}={value!r}: {exc}") from None
+        self.p[self.param_names.index(name)] = v
+        self._p_log.append((self.t, name, v))
+
+    def poke(self, coordinate: str | int, delta_v: float) -> None:
+        """Add delta_v to the velocity of a coordinate now (an impulsive poke)."""
+        q = _resolve_coordinate(self.plant, coordinate, "poke")
+        i = self.sig.qd_index[q]
+        if i is None:
+            raise SimulationError(f"poke on {coordinate!r} needs its velocity as a state")
+        dv = float(delta_v)
+        if not math.isfinite(dv):
+            raise ParameterError(f"poke delta_v={delta_v!r} must be finite")
+        self.x[int(i)] += dv
+
+    # -- running --------------------------------------------------------------------------------
+    @property
+    def k(self) -> int:
+        """Steps done so far."""
+        return int(self.ist[0])
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def status(self) -> str:
+        return ("running", "stopped", "non-finite")[int(self.ist[4])]
+
+    def advance(self, n_steps: int) -> int:
+        """Advance by n_steps steps of dt (fewer if an event stops the run); returns steps done."""
+        if not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+            raise SimulationError(f"n_steps={n_steps!r} must be an integer >= 0")
+        done = 0
+        target = self.k + int(n_steps)
+        while self.k < target and self.ist[4] == 0:
+            self._apply_actions()
+            nxt = target
+            for step, _, _ in self._actions:
+                if step > self.k:
+                    nxt = min(nxt, step)
+                    break
+            n = nxt - self.k
+            got = self._chunk(n)
+            done += got
+            if got < n:
+                break
+        if self.ist[4] == 0:
+            self._apply_actions()
+        return done
+
+    def _apply_actions(self) -> None:
+        while self._actions and self._actions[0][0] <= self.k:
+            _, _, a = self._actions.pop(0)
+            if isinstance(a, sg.Poke):
+                self.poke(a.coordinate, a.delta_v)
+            else:
+                self.set_parameter(a.name, a.value)
+
+    def _ext(self, k0: int, n: int) -> np.ndarray:
+        if not self._users:
+            return np.zeros((1, 1))
+        h = self.dt / self.substeps
+        base = (k0 + np.arange(n))[:, None] * self.dt + np.arange(self.substeps)[None, :] * h
+        times = (base[:, :, None] + np.array([0.0, 0.5 * h, h])[None, None, :]).reshape(-1)
+        ext = np.empty((times.size, len(self._users)))
+        for j, fn in enumerate(self._users):
+            vals = np.asarray(fn(times), dtype=np.float64)
+            if vals.shape != times.shape:
+                vals = np.array([float(np.asarray(fn(np.array([ti]))).reshape(-1)[0]) for ti in times])
+            if not np.all(np.isfinite(vals)):
+                bad = times[~np.isfinite(vals)][0]
+                raise SimulationError(f"user signal {fn!r} returned a non-finite value at t={bad:g} s")
+            ext[:, j] = vals
+        return ext
+
+    def _chunk(self, n: int) -> int:
+        from pendulab.sim._kernel import run
+
+        if self.law.revision != self._rev:
+            self._realize()
+        k0 = self.k
+        R = self.R
+        if R.discrete and np.any(self.n_std > 0):
+            noise = self.rng.standard_normal((_count_multiples(k0, n, self.m), self.n_x))
+        else:
+            noise = np.zeros((0, self.n_x))
+        n_rec = _count_multiples(k0, n, self.stride)
+        rx = np.empty((n_rec, self.n_x))
+        ruc = np.empty((n_rec, self.n_u))
+        rua = np.empty((n_rec, self.n_u))
+        ry = np.empty((n_rec, self.n_x))
+        rr = np.empty((n_rec, R.n_r))
+        rxc = np.empty((n_rec, R.n_c))
+        self.ist[6] = 0
+        self.ist[7] = 0
+        got = run(
+            self._rhs,
+            self.p,
+            self.x,
+            self.xc,
+            self.uh,
+            self.ym,
+            self.rs,
+            self.ist,
+            self.dt,
+            self.substeps,
+            self.m,
+            n,
+            _TOL * self.dt,
+            self.n_q,
+            R.A,
+            R.B,
+            R.C,
+            R.D,
+            R.u_min,
+            R.u_max,
+            R.aw,
+            self.spec,
+            self.table,
+            self._ext(k0, n),
+            R.n_r,
+            self.sat,
+            self.dead,
+            self.fr_q,
+            self.fr_v,
+            self.fr_par,
+            self.q_step,
+            self.n_std,
+            noise,
+            self.dbuf,
+            self.dly,
+            self.vf_pos,
+            self.vf_vel,
+            self.vf_mat,
+            self.vf_state,
+            self.cam_mask,
+            self.cam_fps,
+            self.cam_hold,
+            self.lim_lo,
+            self.lim_hi,
+            self.lim_act,
+            self.lim_in,
+            self.ev,
+            self.stride,
+            rx,
+            ruc,
+            rua,
+            ry,
+            rr,
+            rxc,
+        )
+        nr = int(self.ist[7])
+        if nr:
+            ks = np.arange(k0, k0 + got)
+            ks = ks[ks % self.stride == 0][:nr]
+            for key, arr in (("x", rx), ("uc", ruc), ("ua", rua), ("y", ry), ("r", rr), ("xc", rxc)):
+                self._rec[key].append(arr[:nr])
+            self._rec["k"].append(ks)
+        return int(got)
+
+    # -- results --------------------------------------------------------------------------------
+    def events(self) -> list[Event]:
+        names = self.sig.state_names
+        out = []
+        for i in range(min(int(self.ist[3]), self.max_events)):
+            t, s, kind, val = self.ev[i]
+            si = int(s)
+            kind_s = _EV_KIND[int(kind)]
+            if kind_s == "non-finite":
+                name = names[si] if si < self.n_x else f"controller state {si - self.n_x}"
+                out.append(Event(float(t), kind_s, name, float("nan"), "non-finite state (divergence)"))
+            else:
+                out.append(Event(float(t), kind_s, names[si], float(val), self._lim_reason[si]))
+        return out
+
+    def _final_row(self) -> tuple[np.ndarray, ...]:
+        """Values at the current instant without advancing (u in effect, y last measured)."""
+        R = self.R
+        r = np.zeros(R.n_r + self.n_q)
+        if self.spec.shape[0]:
+            from pendulab.sim._kernel import eval_signals
+
+            ext = self._ext(self.k, 1)
+            eval_signals(self.spec, self.table, ext, 0, self.t, False, _TOL * self.dt, r)
+        if R.discrete:
+            return self.uh.copy(), self.ym.copy(), self.rs.copy()
+        v = np.concatenate([r[: R.n_r], self.x])
+        u = np.clip(R.C @ self.xc + R.D @ v, R.u_min, R.u_max)
+        return u, self.x.copy(), r[: R.n_r]
+
+    def trajectory(self) -> Trajectory:
+        """Everything recorded so far plus the current instant as the last sample."""
+        uc_f, y_f, r_f = self._final_row()
+        ua_f = np.clip(uc_f, -self.sat, self.sat)
+        ua_f = np.where(np.abs(ua_f) <= self.dead, 0.0, ua_f - np.sign(ua_f) * self.dead)
+
+        def cat(key: str, last: np.ndarray, width: int) -> np.ndarray:
+            parts = self._rec[key] + [last.reshape(1, width)]
+            return np.concatenate(parts, axis=0)
+
+        # records are taken at step starts of completed steps, so the current instant is new
+        ks = np.concatenate([*self._rec["k"], np.array([self.k])])
+        take = slice(None)
+        R = self.R
+        meta = {
+            "plant": self.plant.name,
+            "parameters": dict(zip(self.param_names, (float(v) for v in self.plant.compiled.p))),
+            "parameter_changes": list(self._p_log),
+            "controller": repr(self.law),
+            "reference": repr(self._reference),
+            "nonideal": repr(self.nonideal),
+            "dt": self.dt,
+            "substeps": self.substeps,
+            "stiffness": self.stiffness,
+            "sample_time": R.sample_time,
+            "seed": self.seed,
+            "versions": _versions(),
+            **self.metadata,
+        }
+        return Trajectory(
+            t=ks * self.dt,
+            x=cat("x", self.x, self.n_x)[take],
+            u_cmd=cat("uc", uc_f, self.n_u)[take],
+            u=cat("ua", ua_f, self.n_u)[take],
+            y=cat("y", y_f, self.n_x)[take],
+            r=cat("r", r_f, R.n_r)[take],
+            xc=cat("xc", self.xc, R.n_c)[take],
+            events=self.events(),
+            status=self.status,
+            state_names=self.sig.state_names,
+            state_units=tuple(getattr(self.plant, "state_units", ("",) * self.n_x)),
+            input_names=tuple(self.plant.input_names),
+            metadata=meta,
+        )
+
+
+def _versions() -> dict[str, str]:
+    import numba
+    import scipy
+
+    import pendulab
+
+    out = {
+        "pendulab": pendulab.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+        "python": sys.version.split()[0],
+    }
+    try:
+        import control
+
+        out["control"] = control.__version__
+    except ImportError:  # pragma: no cover
+        pass
+    return out
+
+
+def _check_t_final(t_final: float, dt: float) -> int:
+    try:
+        tf = float(t_final)
+    except (TypeError, ValueError):
+        raise SimulationError(f"t_final={t_final!r} is not a number") from None
+    if not math.isfinite(tf) or tf <= 0.0:
+        raise SimulationError(f"t_final={t_final!r} s must be finite and > 0")
+    n = round(tf / dt)
+    if abs(n * dt - tf) > 1e-9 * max(tf, dt):
+        raise SimulationError(f"t_final={t_final!r} s is not a multiple of dt={dt!r} s")
+    return int(n)
+
+
+def simulate(
+    plant: Any,
+    controller: ControlLaw | None = None,
+    *,
+    t_final: float,
+    method: str = "rk4",
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+    **kwargs: Any,
+) -> Trajectory:
+    """Run ``plant`` under ``controller`` to ``t_final`` (s) and return the :class:`Trajectory`.
+
+    ``method`` "rk4" (the engine) or "reference" (DOP853 at rtol/atol, for validation); the other
+    keyword arguments are those of :class:`Simulator`.
+    """
+    if method not in ("rk4", "reference"):
+        raise UnknownNameError(f"method {method!r}{did_you_mean(str(method), ['rk4', 'reference'])}")
+    if method == "reference":
+        from pendulab.sim.reference import simulate_reference
+
+        return simulate_reference(plant, controller, t_final=t_final, rtol=rtol, atol=atol, **kwargs)
+    sim = Simulator(plant, controller, **kwargs)
+    sim.advance(_check_t_final(t_final, sim.dt))
+    return sim.trajectory()
+
+
+Runner = Callable[..., Trajectory]

@@ -1,0 +1,253 @@
+"""Reference mode: the closed loop integrated by scipy's DOP853 at tight tolerance.
+
+An independent path for validating the RK4 engine: numpy/scipy instead of the compiled loop, the
+plant's compiled rhs called from Python, and the integration restarted at every discontinuity
+(controller sample instants, signal breakpoints, pokes, parameter changes), where the signals take
+their left limit at the end of a segment and their right limit at its start.  Limits are checked at
+the output grid (crossing time interpolated linearly).  Friction and measurement non-idealities are
+not supported here and raise :class:`~pendulab.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from pendulab.control.base import ControlLaw
+from pendulab.errors import SimulationError
+from pendulab.sim import signals as sg
+from pendulab.sim.events import Event
+from pendulab.sim.trajectory import Trajectory
+
+
+def _breakpoints(spec: np.ndarray, table: np.ndarray, t_final: float) -> list[float]:
+    out: list[float] = []
+    for row in spec:
+        kind, a = int(row[1]), row[2:]
+        if kind == sg.KIND_STEP:
+            out.append(a[0])
+        elif kind == sg.KIND_PULSE:
+            out += [a[1], a[2]]
+        elif kind in (sg.KIND_SINE,):
+            out.append(a[4])
+        elif kind == sg.KIND_RAMP:
+            out += [a[1], a[3]]
+        elif kind == sg.KIND_SQUARE:
+            lo, hi, P, t0, duty = a[:5]
+            n = 0
+            while t0 + n * P <= t_final:
+                out += [t0 + n * P, t0 + (n + duty) * P]
+                n += 1
+        elif kind == sg.KIND_TABLE:
+            off, n = int(a[0]), int(a[1])
+            out += list(table[off : off + n])
+    return [float(t) for t in out if 0.0 < t < t_final and math.isfinite(t)]
+
+
+def simulate_reference(
+    plant: Any,
+    controller: ControlLaw | None = None,
+    *,
+    t_final: float,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+    **kwargs: Any,
+) -> Trajectory:
+    """Like :func:`pendulab.sim.simulate` with DOP853 (see the module docstring)."""
+    from scipy.integrate import solve_ivp
+
+    from pendulab.sim._kernel import eval_signals
+    from pendulab.sim.engine import Simulator, _check_t_final
+
+    kwargs.pop("substeps", None)
+    sim = Simulator(plant, controller, substeps=1, **kwargs)
+    if sim.fr_q.size or sim.nonideal.measures:
+        raise SimulationError("reference mode supports neither friction nor measurement non-idealities")
+    if sim._users:
+        raise SimulationError("reference mode does not sample user function signals; use a schedule")
+    N = _check_t_final(t_final, sim.dt)
+    dt, R, nx, nu, nq = sim.dt, sim.R, sim.n_x, sim.n_u, sim.n_q
+    tf = N * dt
+    tol = 1e-9 * dt
+    nc, nr = R.n_c, R.n_r
+    rhs, p = sim._rhs, sim.p
+    sigbuf = np.zeros(nr + nq)
+    ext = np.zeros((1, 1))
+    dx = np.zeros(nx)
+    ucur = np.zeros(nu)
+
+    def signals(t: float, left: bool) -> np.ndarray:
+        eval_signals(sim.spec, sim.table, ext, 0, t, left, tol, sigbuf)
+        return sigbuf
+
+    def actuator(u: np.ndarray) -> np.ndarray:
+        u = np.clip(u, -sim.sat, sim.sat)
+        return np.where(np.abs(u) <= sim.dead, 0.0, u - np.sign(u) * sim.dead)
+
+    def law(xc: np.ndarray, r: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        v = np.concatenate([r, x])
+        uc = R.C @ xc + R.D @ v
+        nxt = R.A @ xc + R.B @ v
+        for j in range(nu):
+            d = 1.0 if uc[j] > R.u_max[j] else (-1.0 if uc[j] < R.u_min[j] else 0.0)
+            if d:
+                uc[j] = R.u_max[j] if d > 0 else R.u_min[j]
+                for i in range(nc):
+                    change = nxt[i] if not R.discrete else nxt[i] - xc[i]
+                    if R.aw[i] and change * R.C[j, i] * d > 0:
+                        nxt[i] = 0.0 if not R.discrete else xc[i]
+        return uc, nxt
+
+    def f(t: float, z: np.ndarray, seg_end: float) -> np.ndarray:
+        s = signals(t, t >= seg_end - tol)
+        x = np.ascontiguousarray(z[:nx])
+        if R.discrete:
+            uc, dxc = ucur, np.zeros(0)
+        else:
+            uc, dxc = law(z[nx:], s[:nr], x)
+        rhs(x, np.ascontiguousarray(actuator(uc)), np.ascontiguousarray(s[nr:]), p, dx)
+        return np.concatenate([dx, dxc]) if not R.discrete else dx.copy()
+
+    cuts = {0.0, tf}
+    if R.discrete:
+        cuts |= {k * sim.m * dt for k in range(int(N // sim.m) + 1)}
+    cuts |= set(_breakpoints(sim.spec, sim.table, tf))
+    actions: dict[int, list[Any]] = {}
+    for step, _, a in sim._actions:
+        if step < N:
+            cuts.add(step * dt)
+            actions.setdefault(step, []).append(a)
+    edges = sorted(c for c in cuts if 0.0 <= c <= tf)
+    grid_k = np.arange(0, N + 1, sim.stride)
+    if grid_k[-1] != N:
+        grid_k = np.append(grid_k, N)
+    x = sim.x.copy()
+    xc = sim.xc.copy()
+    ts: list[float] = []
+    X: list[np.ndarray] = []
+    U: list[np.ndarray] = []
+    XC: list[np.ndarray] = []
+    RR: list[np.ndarray] = []
+    events: list[Event] = []
+    status = "running"
+    gi = 0
+    names = sim.sig.state_names
+    rs = np.zeros(nr)
+    stop_events = []
+    stop_index = []
+    for i_s in range(nx):
+        if sim.lim_act[i_s] == 2:
+            for bound in (sim.lim_lo[i_s], sim.lim_hi[i_s]):
+                if math.isfinite(bound):
+
+                    def g(
+                        t: float, z: np.ndarray, seg_end: float, i_s: int = i_s, bd: float = bound
+                    ) -> float:
+                        return float(z[i_s] - bd)
+
+                    g.terminal = True  # type: ignore[attr-defined]
+                    stop_events.append(g)
+                    stop_index.append((i_s, bound))
+    for a, b in zip(edges[:-1], edges[1:]):
+        ka = round(a / dt)
+        for act in actions.pop(ka, []):
+            if isinstance(act, sg.Poke):
+                sim.x[:] = x
+                sim.poke(act.coordinate, act.delta_v)
+                x = sim.x.copy()
+            else:
+                sim.set_parameter(act.name, act.value)
+        if R.discrete and ka % sim.m == 0:
+            rs = signals(a, False)[:nr].copy()
+            ucur, xc = law(xc, rs, x)
+        t_eval = [k * dt for k in grid_k[gi:] if a - tol <= k * dt <= b + tol]
+        z0 = np.concatenate([x, xc]) if not R.discrete else x
+        sol = solve_ivp(
+            f,
+            (a, b),
+            z0,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            t_eval=np.clip(t_eval, a, b),
+            args=(b,),
+            events=stop_events,
+        )
+        if sol.status == 1:  # a stop limit was crossed: record it at the located time
+            for ei, te in enumerate(sol.t_events):
+                if len(te):
+                    i_s, bound = stop_index[ei]
+                    events.append(Event(float(te[0]), "stop", names[i_s], float(bound), sim._lim_reason[i_s]))
+                    break
+            sol.status = 0
+            hit_stop = True
+        else:
+            hit_stop = False
+        if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+            events.append(Event(a, "non-finite", "x", float("nan"), f"DOP853 failed: {sol.message}"))
+            status = "non-finite"
+            break
+        stop = False
+        for j, tk in enumerate(sol.t):
+            if ts and abs(tk - ts[-1]) <= tol:
+                continue
+            zk = sol.y[:, j]
+            xk = zk[:nx]
+            if R.discrete:
+                uk, rk = ucur.copy(), rs.copy()
+                xck = xc.copy()
+            else:
+                rk = signals(tk, False)[:nr].copy()
+                xck = zk[nx:].copy()
+                uk, _ = law(xck, rk, xk)
+            ts.append(tk)
+            X.append(xk.copy())
+            U.append(uk)
+            XC.append(xck)
+            RR.append(rk)
+            for i in range(nx):
+                if sim.lim_act[i] and not sim.lim_lo[i] <= xk[i] <= sim.lim_hi[i]:
+                    if sim.lim_act[i] == 2:
+                        continue  # located exactly by the solver's event function
+                    kind = "mark"
+                    if sim.lim_in[i] == 0:
+                        b_ = sim.lim_hi[i] if xk[i] > sim.lim_hi[i] else sim.lim_lo[i]
+                        x_prev = X[-2][i] if len(X) > 1 else xk[i]
+                        frac = (b_ - x_prev) / (xk[i] - x_prev) if xk[i] != x_prev else 1.0
+                        t_ev = tk - dt * sim.stride + min(max(frac, 0.0), 1.0) * dt * sim.stride
+                        events.append(Event(float(t_ev), kind, names[i], float(xk[i]), sim._lim_reason[i]))
+                        sim.lim_in[i] = 1
+                        if kind == "stop":
+                            stop = True
+                elif sim.lim_act[i]:
+                    sim.lim_in[i] = 0
+            if stop:
+                break
+        gi += sum(1 for _ in sol.t)
+        gi = int(np.searchsorted(grid_k * dt, ts[-1] + tol)) if ts else 0
+        x = sol.y[:nx, -1].copy()
+        if not R.discrete:
+            xc = sol.y[nx:, -1].copy()
+        if stop or hit_stop:
+            status = "stopped"
+            break
+    n = len(ts)
+    u_cmd = np.array(U).reshape(n, nu)
+    X_ = np.array(X).reshape(n, nx)
+    return Trajectory(
+        t=np.array(ts),
+        x=X_,
+        u_cmd=u_cmd,
+        u=np.array([actuator(u) for u in u_cmd]).reshape(n, nu),
+        y=X_.copy(),
+        r=np.array(RR).reshape(n, nr),
+        xc=np.array(XC).reshape(n, nc),
+        events=events,
+        status=status,
+        state_names=names,
+        state_units=tuple(getattr(plant, "state_units", ())),
+        input_names=tuple(plant.input_names),
+        metadata={"plant": plant.name, "method": "DOP853", "rtol": rtol, "atol": atol, "dt": dt},
+    )
