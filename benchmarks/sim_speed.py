@@ -1,0 +1,188 @@
+"""Speed of pendulab's engine against its peers, in one run.  Prints a table, writes JSON.
+
+Workload (issue 3): IP02 SIP nonlinear (long pendulum, cart without the weight), LQR of thesis
+eq. 11.38–11.39, α(0) = 0.1 rad, 10 s, states sampled at 1 kHz.  Peers: python-control's
+``input_output_response`` (RK45, rtol 1e-6, t_eval at 1 kHz) and ``scipy.integrate.solve_ivp``
+(RK45, rtol 1e-9) on a Python right-hand side.  Accuracy: max |x − x_ref| against DOP853 at
+rtol = atol = 1e-12.  Also: a Monte Carlo batch of 1000 runs (±10 % on Mp, Mc, Lp... masses) and the
+lab path (discrete controller at 1 ms with saturation, quantization, noise and the velocity filter,
+advanced in chunks of 1/60 s), CPU time per simulated second.
+
+Usage:  python benchmarks/sim_speed.py [--json out.json] [--runs 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+T0 = time.perf_counter()
+import control  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from pendulab.control import StateFeedback  # noqa: E402
+from pendulab.plants import get_plant  # noqa: E402
+from pendulab.sim import NonIdealities, Simulator, simulate  # noqa: E402
+from pendulab.sim import nonideal as ni  # noqa: E402
+from pendulab.sim.batch import monte_carlo  # noqa: E402
+
+THESIS_K = np.array([[-44.72, 200.80, -49.77, 27.38]])  # thesis eq. 11.39
+T_FINAL, DT = 10.0, 1e-3
+X0 = np.array([0.0, 0.1, 0.0, 0.0])
+
+
+def best_of(fn, n):  # type: ignore[no-untyped-def]
+    ts = []
+    out = None
+    for _ in range(n):
+        t = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts), out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--json", default="benchmarks/sim_speed.json")
+    ap.add_argument("--runs", type=int, default=1000)
+    args = ap.parse_args()
+    plant = get_plant("ip02-sip", preset="long")
+    lin = plant.linearize()
+    # sign: pendulab uses u = −K x; pick the sign that makes A − B K Hurwitz
+    signs = {s: np.linalg.eigvals(lin.A - lin.B @ (s * THESIS_K)).real.max() for s in (1.0, -1.0)}
+    sign = min(signs, key=signs.get)  # type: ignore[arg-type]
+    K = sign * THESIS_K
+    t_eval = np.arange(round(T_FINAL / DT) + 1) * DT
+    c = plant.compiled
+
+    t_import = time.perf_counter() - T0
+    t = time.perf_counter()
+    law = StateFeedback(K)
+    simulate(plant, law, x0=X0, t_final=DT)  # first call: loads/compiles the kernel
+    t_warm = time.perf_counter() - t
+
+    ref = simulate(plant, law, x0=X0, t_final=T_FINAL, method="reference")
+    rows = []
+
+    t_ours, tr = best_of(lambda: simulate(plant, law, x0=X0, t_final=T_FINAL), 5)
+    rows.append(("pendulab RK4 (dt=1 ms)", t_ours, np.abs(tr.x - ref.x).max()))
+
+    def py_rhs(t, x):  # type: ignore[no-untyped-def]
+        dx = np.empty(4)
+        c.rhs(np.ascontiguousarray(x), np.ascontiguousarray(-K @ x), np.zeros(c.n_q), c.p, dx)
+        return dx
+
+    def f_io(t, x, u, params):  # type: ignore[no-untyped-def]
+        return plant.rhs(x, u)
+
+    sys_nl = control.nlsys(f_io, None, inputs=1, outputs=4, states=4, name="sip")
+    ctrl = control.nlsys(None, lambda t, x, u, params: -K @ u, inputs=4, outputs=1, name="lqr")
+    cl = control.interconnect(
+        [sys_nl, ctrl],
+        connections=[["sip.u[0]", "lqr.y[0]"], *[[f"lqr.u[{i}]", f"sip.y[{i}]"] for i in range(4)]],
+        inplist=[],
+        outlist=[f"sip.y[{i}]" for i in range(4)],
+        states=4,
+    )
+
+    def run_ct():  # type: ignore[no-untyped-def]
+        return control.input_output_response(
+            cl, t_eval, 0, X0, solve_ivp_method="RK45", solve_ivp_kwargs={"rtol": 1e-6}, t_eval=t_eval
+        )
+
+    t_ct, r_ct = best_of(run_ct, 2)
+    rows.append(
+        ("control.input_output_response (RK45, rtol 1e-6)", t_ct, np.abs(r_ct.states.T - ref.x).max())
+    )
+
+    def run_si():  # type: ignore[no-untyped-def]
+        return solve_ivp(py_rhs, (0, T_FINAL), X0, method="RK45", rtol=1e-9, atol=1e-12, t_eval=t_eval)
+
+    t_si, r_si = best_of(run_si, 2)
+    rows.append(("scipy solve_ivp RK45 rtol 1e-9, Python rhs", t_si, np.abs(r_si.y.T - ref.x).max()))
+
+    # Monte Carlo: 1000 runs, ±10 % on the masses
+    dists = {"Mp": ("relative_uniform", 0.1, 0.0), "Mc": ("relative_uniform", 0.1, 0.0)}
+    monte_carlo(plant, law, distributions=dists, n_runs=4, t_final=0.01, x0=X0, progress=False)
+    t = time.perf_counter()
+    mc = monte_carlo(
+        plant,
+        law,
+        distributions=dists,
+        n_runs=args.runs,
+        t_final=T_FINAL,
+        x0=X0,
+        record_stride=10,
+        progress=False,
+    )
+    t_mc = time.perf_counter() - t
+    mc_rate = args.runs * T_FINAL / t_mc
+
+    # lab path: discrete law at 1 ms, saturation, encoders, noise, velocity filter; 1/60 s chunks
+    chain = NonIdealities(
+        saturation=ni.Saturation(10.0),
+        quantization=ni.Quantization({"x_c": ni.encoder_step(4096, 0.01482), "alpha": ni.encoder_step(4096)}),
+        noise=ni.Noise({"x_c": 1e-5, "alpha": 1e-4}),
+        velocity_filter=ni.VelocityFilter(["x_c", "alpha"]),
+    )
+    lab_law = StateFeedback(K, sample_time=DT)
+    sim = Simulator(plant, lab_law, x0=X0, nonideal=chain, seed=1)
+    sim.advance(17)
+    sim = Simulator(plant, lab_law, x0=X0, nonideal=chain, seed=1)
+    steps = [17 if i % 3 else 16 for i in range(600)]  # 600 chunks of 1/60 s = 10 s
+    cpu0 = time.process_time()
+    w0 = time.perf_counter()
+    for n in steps:
+        sim.advance(n)
+    lab_cpu = (time.process_time() - cpu0) / (sum(steps) * DT)
+    lab_wall = (time.perf_counter() - w0) / (sum(steps) * DT)
+
+    print(f"IP02 SIP + LQR (u = -K x with K = {sign:+.0f} x thesis eq. 11.39), 10 s, states at 1 kHz")
+    print(
+        f"cores: {os.cpu_count()}; import {t_import:.2f} s; first call (kernel load/compile) {t_warm:.2f} s"
+    )
+    print(f"{'method':52s} {'wall [s]':>10s} {'vs ours':>9s} {'max|dx| vs DOP853':>18s}")
+    for name, tt, err in rows:
+        print(f"{name:52s} {tt:10.4f} {tt / t_ours:8.1f}x {err:18.2e}")
+    print(f"speed-up vs input_output_response: {t_ct / t_ours:.0f}x (target >= 150x)")
+    print(
+        f"Monte Carlo {args.runs} runs x 10 s: {t_mc:.2f} s wall = {mc_rate:,.0f} sim s/s (target >= 20,000);"
+        f" within limits {mc.summary()['fraction_within_limits']:.3f}"
+    )
+    print(
+        f"lab path (1 ms discrete law + non-idealities, 1/60 s chunks): {lab_cpu * 1e3:.3f} ms CPU/sim s"
+        f" ({lab_wall * 1e3:.3f} ms wall) (target <= 1 ms)"
+    )
+    out = {
+        "workload": "ip02-sip long, LQR thesis eq. 11.39, alpha0=0.1 rad, 10 s, 1 kHz",
+        "K_sign_vs_thesis": sign,
+        "cores": os.cpu_count(),
+        "import_s": t_import,
+        "first_call_s": t_warm,
+        "single": [
+            {"method": n, "wall_s": tt, "ratio_to_ours": tt / t_ours, "max_state_error": float(e)}
+            for n, tt, e in rows
+        ],
+        "speedup_vs_input_output_response": t_ct / t_ours,
+        "monte_carlo": {
+            "runs": args.runs,
+            "wall_s": t_mc,
+            "sim_s_per_wall_s": mc_rate,
+            "summary": mc.summary(),
+        },
+        "lab_path_cpu_ms_per_sim_s": lab_cpu * 1e3,
+        "lab_path_wall_ms_per_sim_s": lab_wall * 1e3,
+        "accuracy_ok": all(e <= 1e-5 for _, _, e in rows) and math.isfinite(t_ours),
+    }
+    with open(args.json, "w") as fh:
+        json.dump(out, fh, indent=2, default=str)
+    print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
