@@ -1,0 +1,387 @@
+"""From a validated :class:`~pendulab.scenario.models.Scenario` to the engine's objects.
+
+:func:`check` makes the checks that need the plant (state, coordinate, output and parameter names,
+the length of ``x0``, time grids) and :func:`build` turns the scenario into the plant, the design
+report, the control law and the keyword arguments of :class:`pendulab.sim.Simulator`. Every error
+on the way is a :class:`~pendulab.errors.ScenarioError` that starts with the key path it concerns
+(``controller.po``, ``disturbances[0].coordinate``, …).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import PendulabError, ScenarioError, did_you_mean
+from . import models as md
+from .methods import METHODS, DesignReport, run_design
+
+__all__ = ["Built", "build", "check"]
+
+
+@contextmanager
+def at(key: str) -> Iterator[None]:
+    """Re-raise any pendulab error inside as a ScenarioError prefixed with ``key``."""
+    try:
+        yield
+    except ScenarioError as exc:
+        msg = str(exc)
+        raise ScenarioError(msg if msg.startswith(key) else f"{key}: {msg}") from None
+    except PendulabError as exc:
+        raise ScenarioError(f"{key}: {exc}") from None
+
+
+def _plant(spec: md.PlantSpec, extra: dict[str, float] | None = None, key: str = "plant.parameters") -> Any:
+    from ..plants import PLANTS, get_plant
+
+    if spec.name not in PLANTS:
+        raise ScenarioError(
+            f"plant.name = {spec.name!r} is not a plant{did_you_mean(spec.name, list(PLANTS))}"
+        )
+    with at("plant.preset"):
+        plant = get_plant(spec.name, preset=spec.preset)
+    for k, v in spec.parameters.items():
+        with at(f"plant.parameters.{k}"):
+            plant.with_params(**{k: v})
+    if spec.parameters:
+        with at("plant.parameters"):
+            plant = plant.with_params(**spec.parameters)
+    for k, v in (extra or {}).items():
+        with at(f"{key}.{k}"):
+            plant.with_params(**{k: v})
+    if extra:
+        with at(key):
+            plant = plant.with_params(**extra)
+    return plant
+
+
+def _names_ok(plant: Any, key: str, name: str, allowed: Sequence[str], what: str) -> None:
+    if name not in allowed:
+        raise ScenarioError(
+            f"{key} = {name!r} is not a {what} of {plant.name}{did_you_mean(name, list(allowed))}"
+        )
+
+
+def _sample_ratio(key: str, T: float, dt: float) -> None:
+    m = round(T / dt)
+    if m < 1 or abs(m * dt - T) > 1e-9 * T:
+        raise ScenarioError(f"{key} = {T!r} s is not a multiple of dt = {dt!r} s; choose dt = T/n")
+
+
+def check(scn: md.Scenario) -> Any:
+    """The checks that need the plant; returns the plant."""
+    plant = _plant(scn.plant)
+    states, outputs = tuple(plant.state_names), tuple(plant.output_names)
+    coords = tuple(getattr(plant, "coordinates", ()))
+    signals = states + tuple(o for o in outputs if o not in states)
+    n = round(scn.duration / scn.dt)
+    if abs(n * scn.dt - scn.duration) > 1e-9 * max(scn.duration, scn.dt):
+        raise ScenarioError(f"duration = {scn.duration!r} s is not a multiple of dt = {scn.dt!r} s")
+    if isinstance(scn.x0, list) and len(scn.x0) != plant.n_x:
+        raise ScenarioError(
+            f"x0 = {scn.x0} has {len(scn.x0)} entries; {plant.name} has {plant.n_x} states "
+            f"({', '.join(states)})"
+        )
+    if isinstance(scn.x0, dict):
+        for k in scn.x0:
+            _names_ok(plant, f"x0.{k}", k, states, "state")
+    c = scn.controller
+    if c is not None:
+        if c.sample_time is not None:
+            _sample_ratio("controller.sample_time", c.sample_time, scn.dt)
+        if isinstance(c, md.DesignController):
+            m = METHODS[c.method]
+            if m.needs_sample_time and c.sample_time is None:
+                raise ScenarioError(
+                    f"controller.sample_time is missing: method {c.method!r} designs at the controller's "
+                    "sample time (s, > 0, a multiple of dt)"
+                )
+            if c.design_parameters:
+                _plant(scn.plant, dict(c.design_parameters), "controller.design_parameters")
+            opts = c.options
+            if opts.get("output") is not None:
+                _names_ok(plant, "controller.output", opts["output"], signals, "state or output")
+            if opts.get("setpoint") is not None:
+                _names_ok(plant, "controller.setpoint", opts["setpoint"], states, "state")
+            for i, name in enumerate(opts.get("track") or ()):
+                _names_ok(plant, f"controller.track[{i}]", name, signals, "state or output")
+        else:
+            _check_law(c, plant, signals)
+    for i, d in enumerate(scn.disturbances):
+        if isinstance(d, md.ParameterChangeSpec):
+            names = plant.params.names()
+            _names_ok(plant, f"disturbances[{i}].name", d.name, names, "parameter")
+            with at(f"disturbances[{i}].value"):
+                plant.with_params(**{d.name: d.value})
+        else:
+            _names_ok(plant, f"disturbances[{i}].coordinate", d.coordinate, coords, "coordinate")
+    ni = scn.nonideal
+    if ni is not None:
+        for key, val in (("saturation", ni.saturation), ("dead_band", ni.dead_band)):
+            if isinstance(val, list) and len(val) != plant.n_u:
+                raise ScenarioError(
+                    f"nonideal.{key} = {val} has {len(val)} entries; {plant.name} has {plant.n_u} input(s) "
+                    f"({', '.join(plant.input_names)})"
+                )
+        if ni.saturation is True and plant.input_limit is None:
+            raise ScenarioError(
+                f"nonideal.saturation = true: {plant.name} declares no actuator limit; "
+                "give the limit as a number"
+            )
+        for j, f in enumerate(ni.friction):
+            _names_ok(plant, f"nonideal.friction[{j}].coordinate", f.coordinate, coords, "coordinate")
+        for key, table in (("quantization", ni.quantization), ("noise", ni.noise)):
+            for k in table:
+                _names_ok(plant, f"nonideal.{key}.{k}", k, states, "state")
+        if ni.velocity_filter is not None:
+            for j, k in enumerate(ni.velocity_filter.coordinates):
+                _names_ok(plant, f"nonideal.velocity_filter.coordinates[{j}]", k, coords, "coordinate")
+        if ni.camera is not None:
+            for j, k in enumerate(ni.camera.states):
+                _names_ok(plant, f"nonideal.camera.states[{j}]", k, states, "state")
+        measures = ni.quantization or ni.noise or ni.delay or ni.velocity_filter or ni.camera
+        if measures and (c is None or c.sample_time is None):
+            raise ScenarioError(
+                "nonideal: quantization, noise, delay, velocity_filter and camera act at the controller's "
+                "sample instants: give controller.sample_time (s)"
+            )
+    for i, lim in enumerate(scn.limits):
+        _names_ok(plant, f"limits[{i}].state", lim.state, states, "state")
+    return plant
+
+
+def _check_law(c: md.LawController, plant: Any, signals: Sequence[str]) -> None:
+    states = tuple(plant.state_names)
+    if isinstance(c, md.StateFeedbackLaw):
+        K = np.atleast_2d(np.asarray(c.K, dtype=float))
+        if K.shape != (plant.n_u, plant.n_x):
+            raise ScenarioError(
+                f"controller.K has shape {K.shape}; {plant.name} needs ({plant.n_u}, {plant.n_x}) "
+                f"(inputs {', '.join(plant.input_names)}; states {', '.join(states)})"
+            )
+        if (c.K_i is None) != (c.track is None):
+            raise ScenarioError(
+                "controller.K_i and controller.track go together (ż = r − E x, u = … − K_i z)"
+            )
+        for i, name in enumerate(c.track or ()):
+            _names_ok(plant, f"controller.track[{i}]", name, signals, "state or output")
+    elif isinstance(c, md.PVLaw) and c.position is not None:
+        _names_ok(
+            plant, "controller.position", c.position, states + tuple(plant.coordinates), "state or coordinate"
+        )
+    elif isinstance(c, md.PIDLaw | md.CompensatorLaw) and c.measure is not None:
+        _names_ok(plant, "controller.measure", c.measure, signals, "state or output")
+
+
+# ----------------------------------------------------------------------------- build
+
+
+@dataclass(frozen=True)
+class Built:
+    """A scenario ready to run: ``simulate(plant, controller, t_final=t_final, **simulator_kwargs)``."""
+
+    plant: Any
+    design: DesignReport | None
+    controller: Any
+    simulator_kwargs: dict[str, Any]
+    t_final: float
+
+    def simulate(self, *, duration: float | None = None) -> Any:
+        """Run it (``duration`` shortens or lengthens the run) and return the Trajectory."""
+        from ..sim import simulate
+
+        t_final = self.t_final if duration is None else float(duration)
+        with at("scenario"):
+            return simulate(self.plant, self.controller, t_final=t_final, **self.simulator_kwargs)
+
+
+def _signal(spec: Any) -> Any:
+    from ..sim import signals as sg
+
+    if isinstance(spec, md.ConstantSignal):
+        return sg.constant(spec.value)
+    if isinstance(spec, md.StepSignal):
+        return sg.step(spec.amplitude, spec.t0, initial=spec.initial)
+    if isinstance(spec, md.SquareSignal):
+        return sg.square((spec.low, spec.high), spec.period, t0=spec.t0, duty=spec.duty)
+    if isinstance(spec, md.SineSignal):
+        return sg.sine(spec.amplitude, spec.frequency, phase=spec.phase, offset=spec.offset, t0=spec.t0)
+    if isinstance(spec, md.RampSignal):
+        return sg.ramp(spec.slope, spec.t0, offset=spec.offset, t1=math.inf if spec.t1 is None else spec.t1)
+    return sg.schedule(spec.times, spec.values, interpolate=spec.interpolate)
+
+
+def _selection(plant: Any, names: Sequence[str]) -> np.ndarray:
+    from .methods import _state_or_output_row
+
+    return np.vstack([_state_or_output_row(plant, n, "controller.track") for n in names])
+
+
+def _law(c: md.LawController, plant: Any) -> Any:
+    from ..control import PID, PV, LTICompensator, StateFeedback
+
+    T, m = c.sample_time, c.discretization
+    if isinstance(c, md.OpenLoopLaw):
+        if T is not None:
+            raise ScenarioError("controller.sample_time: law 'none' (open loop) has no sample time")
+        return None
+    if isinstance(c, md.StateFeedbackLaw):
+        E = None if c.track is None else _selection(plant, c.track)
+        K_i = None if c.K_i is None else np.atleast_2d(np.asarray(c.K_i, dtype=float))
+        N = None if c.N is None else np.atleast_2d(np.asarray(c.N, dtype=float))
+        return StateFeedback(
+            np.atleast_2d(np.asarray(c.K, dtype=float)), N=N, K_i=K_i, E=E, sample_time=T, method=m
+        )
+    if isinstance(c, md.PVLaw):
+        pos = c.position if c.position is not None else 0
+        return PV(c.Kp, c.Kv, position=pos, sample_time=T, method=m)
+    if isinstance(c, md.PIDLaw):
+        from .methods import _measure
+
+        meas = 0 if c.measure is None else _measure(plant, c.measure)
+        return PID(
+            c.kp, c.ki, c.kd, c.tau, measure=meas, derivative_on=c.derivative_on, sample_time=T, method=m
+        )
+    if isinstance(c, md.CompensatorLaw):
+        import control
+
+        from .methods import _measure
+
+        meas = 0 if c.measure is None else _measure(plant, c.measure)
+        return LTICompensator(control.tf(c.num, c.den), on=c.on, measure=meas, sample_time=T, method=m)
+    raise ScenarioError(
+        f"controller.law = {c.law!r} has no builder"
+    )  # pragma: no cover - LAW_MODELS is fixed
+
+
+def _nonideal(ni: md.NonIdealSpec | None, plant: Any) -> Any:
+    from ..sim import nonideal as nd
+
+    if ni is None:
+        return None
+    sat: Any = None
+    if ni.saturation is True:
+        sat = nd.Saturation(float(plant.input_limit))
+    elif ni.saturation not in (None, False):
+        val = ni.saturation
+        sat = nd.Saturation(tuple(val) if isinstance(val, list) else float(val))  # type: ignore[arg-type]
+    dead = None
+    if ni.dead_band is not None:
+        dead = nd.DeadBand(tuple(ni.dead_band) if isinstance(ni.dead_band, list) else float(ni.dead_band))
+    return nd.NonIdealities(
+        saturation=sat,
+        dead_band=dead,
+        friction=tuple(
+            nd.CoulombFriction(f.coordinate, f.coulomb, f.stiction, f.v_window) for f in ni.friction
+        ),
+        quantization=nd.Quantization(_keyed(ni.quantization)) if ni.quantization else None,
+        noise=nd.Noise(_keyed(ni.noise)) if ni.noise else None,
+        delay=None if ni.delay is None else nd.Delay(ni.delay),
+        velocity_filter=None
+        if ni.velocity_filter is None
+        else nd.VelocityFilter(
+            tuple(ni.velocity_filter.coordinates), ni.velocity_filter.cutoff, ni.velocity_filter.damping
+        ),
+        camera=None if ni.camera is None else nd.Camera(tuple(ni.camera.states), ni.camera.fps),
+    )
+
+
+def _keyed(table: dict[str, float]) -> dict[str | int, float]:
+    return {k: v for k, v in table.items()}
+
+
+def _disturbance(d: Any) -> Any:
+    from ..sim import signals as sg
+
+    if isinstance(d, md.ForcePulse):
+        return sg.force_pulse(d.coordinate, d.amplitude, d.t0, d.t1)
+    if isinstance(d, md.Force):
+        return sg.Force(d.coordinate, _signal(d.signal))
+    if isinstance(d, md.PokeSpec):
+        return sg.poke(d.coordinate, d.delta_v, d.t)
+    return sg.parameter_change(d.name, d.value, d.t)
+
+
+def _limit(lim: md.LimitSpec) -> Any:
+    from ..sim import Limit
+
+    if lim.magnitude is not None:
+        return Limit.symmetric(lim.state, lim.magnitude, action=lim.action, reason=lim.reason)
+    lo = -math.inf if lim.lower is None else lim.lower
+    hi = math.inf if lim.upper is None else lim.upper
+    return Limit(lim.state, lo, hi, lim.action, lim.reason)
+
+
+def build(scn: md.Scenario) -> Built:
+    """The plant, design, law and Simulator keyword arguments of a scenario."""
+    plant = check(scn)
+    design: DesignReport | None = None
+    law: Any = None
+    c = scn.controller
+    if isinstance(c, md.DesignController):
+        m = METHODS[c.method]
+        design_plant = _plant(scn.plant, dict(c.design_parameters), "controller.design_parameters")
+        with at(f"controller (method {c.method!r})"):
+            design = run_design(c.method, design_plant, c.options, sample_time=c.sample_time)
+            law = m.law(
+                design,
+                plant,
+                {**{o.name: o.default for o in m.options}, **c.options},
+                c.sample_time,
+                c.discretization,
+            )
+    elif c is not None:
+        with at(f"controller (law {c.law!r})"):
+            law = _law(c, plant)
+    x0: Any = None
+    if isinstance(scn.x0, list):
+        x0 = np.array(scn.x0)
+    elif isinstance(scn.x0, dict):
+        x0 = np.zeros(plant.n_x)
+        for k, v in scn.x0.items():
+            x0[plant.state_names.index(k)] = v
+    with at("reference"):
+        refs = [_signal(s) for s in scn.reference]
+        reference: Any = None if not refs else (refs[0] if len(refs) == 1 else refs)
+    with at("disturbances"):
+        disturbances = [_disturbance(d) for d in scn.disturbances]
+    with at("nonideal"):
+        nonideal = _nonideal(scn.nonideal, plant)
+    with at("limits"):
+        limits = [_limit(lim) for lim in scn.limits]
+    kwargs: dict[str, Any] = {
+        "x0": x0,
+        "reference": reference,
+        "disturbances": disturbances,
+        "nonideal": nonideal,
+        "limits": limits,
+        "dt": scn.dt,
+        "seed": scn.seed,
+        "record_stride": scn.record_stride,
+        "metadata": {"scenario": scn.title, "source": scn.source},
+    }
+    _check_channels(plant, law, refs)
+    return Built(plant, design, law, kwargs, float(scn.duration))
+
+
+def _check_channels(plant: Any, law: Any, refs: list[Any]) -> None:
+    """The number of reference signals the law takes (0 for a regulator u = −K x)."""
+    if not refs:
+        return
+    from ..control.base import PlantSignature
+
+    if law is None:
+        n_r = plant.n_u
+        what = "open loop (u = reference)"
+    else:
+        with at("controller"):
+            n_r = law.realize(PlantSignature.of(plant)).n_r
+        what = type(law).__name__
+    if n_r != len(refs):
+        hint = " (a regulator u = −K x has none: remove [reference])" if n_r == 0 else ""
+        raise ScenarioError(f"reference: {what} takes {n_r} reference channel(s); got {len(refs)}{hint}")
