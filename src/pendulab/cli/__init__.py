@@ -11,18 +11,27 @@ import sys
 from collections.abc import Callable, Sequence
 
 from ..errors import PendulabError
+from . import design as design_cmd
 from . import plants as plants_cmd
+from . import simulate as simulate_cmd
+from . import sweep as sweep_cmd
 from . import tour as tour_cmd
 
 EPILOG = """examples:
   pendulab plants                         list the plants and their presets
   pendulab plants show ip02-sip           parameters, state order, linearization, poles
   pendulab plants show ip02-spg --preset long --set Mp=0.25 --json
+  pendulab design pv --plant ip02-cart --po 10 --tp 0.15
+                                          PV gains, every intermediate value, achieved specs
+  pendulab simulate examples/thesis_sip_lqr.toml --plot run.png --out run.csv
+                                          run a scenario file
+  pendulab sweep examples/thesis_sip_lqr.toml --samples 200 --vary Mp=±10%
+                                          Monte Carlo over parameter distributions
   pendulab tour                           a guided walk through pendulab
 """
 
 #: command modules: each has ``add_parser(subparsers)`` registering its own ``run`` function
-COMMANDS = [plants_cmd, tour_cmd]
+COMMANDS = [plants_cmd, design_cmd, simulate_cmd, sweep_cmd, tour_cmd]
 
 
 class _Parser(argparse.ArgumentParser):
