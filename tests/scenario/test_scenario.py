@@ -268,6 +268,16 @@ BAD: list[tuple[str, Any, list[str]]] = [
         ["controller.K has shape (1, 3)", "(1, 2)"],
     ),
     (
+        "zero denominator",
+        doc(controller={"law": "compensator", "num": [1.0], "den": [0.0]}),
+        ["controller.den = [0.0]", "must not be zero"],
+    ),
+    (
+        "improper compensator",
+        doc(controller={"law": "compensator", "num": [1.0, 2.0], "den": [1.0]}),
+        ["controller.num = [1.0, 2.0]", "improper"],
+    ),
+    (
         "list of tables where a table belongs",
         doc(plant=[{"name": "ip02-cart"}]),
         ["plant", "valid dictionary"],

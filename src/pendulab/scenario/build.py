@@ -30,10 +30,10 @@ def at(key: str) -> Iterator[None]:
     try:
         yield
     except ScenarioError as exc:
-        msg = str(exc)
+        msg = " ".join(str(exc).split())
         raise ScenarioError(msg if msg.startswith(key) else f"{key}: {msg}") from None
     except PendulabError as exc:
-        raise ScenarioError(f"{key}: {exc}") from None
+        raise ScenarioError(f"{key}: {' '.join(str(exc).split())}") from None
 
 
 def _plant(spec: md.PlantSpec, extra: dict[str, float] | None = None, key: str = "plant.parameters") -> Any:
@@ -176,6 +176,15 @@ def _check_law(c: md.LawController, plant: Any, signals: Sequence[str]) -> None:
         )
     elif isinstance(c, md.PIDLaw | md.CompensatorLaw) and c.measure is not None:
         _names_ok(plant, "controller.measure", c.measure, signals, "state or output")
+    if isinstance(c, md.CompensatorLaw):
+        num, den = np.trim_zeros(np.asarray(c.num), "f"), np.trim_zeros(np.asarray(c.den), "f")
+        if den.size == 0:
+            raise ScenarioError(f"controller.den = {c.den}: the denominator must not be zero")
+        if num.size > den.size:
+            raise ScenarioError(
+                f"controller.num = {c.num}, den = {c.den}: C(s) is improper (degree of num > degree of den); "
+                "a law that runs in a loop needs a proper compensator"
+            )
 
 
 # ----------------------------------------------------------------------------- build
