@@ -215,7 +215,7 @@ def _plant_rhs(rhs, xs, ua, w, p, dx, fr_q, fr_v, fr_par, G, tmp, wt, fM, fb, ff
             dx[k] += ff[i] * G[i, k]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _law_output(xc, v, A, B, C, D, ulo, uhi, aw, uc, dxc, continuous):  # type: ignore[no-untyped-def]
     """u = clip(C xc + D v); the state update A xc + B v with conditional-integration anti-windup.
 
@@ -312,66 +312,6 @@ def _measure(
 
 
 @nb.njit(cache=True)
-def _stage(
-    rhs,
-    p,
-    t,
-    left,
-    tol,
-    ext_row,
-    xs,
-    xcs,
-    uh,
-    continuous,
-    A,
-    B,
-    C,
-    D,
-    ulo,
-    uhi,
-    aw,
-    spec,
-    table,
-    ext,
-    n_r,
-    sig,
-    v,
-    uc,
-    ua,
-    w,
-    sat,
-    dead,
-    fr_q,
-    fr_v,
-    fr_par,
-    dx,
-    dxc,
-    G,
-    tmp,
-    wt,
-    fM,
-    fb,
-    ff,
-    stuck,
-):  # type: ignore[no-untyped-def]
-    eval_signals(spec, table, ext, ext_row, t, left, tol, sig)
-    if continuous:
-        nx = xs.shape[0]
-        for i in range(n_r):
-            v[i] = sig[i]
-        for i in range(nx):
-            v[n_r + i] = xs[i]
-        _law_output(xcs, v, A, B, C, D, ulo, uhi, aw, uc, dxc, True)
-    else:
-        for j in range(uc.shape[0]):
-            uc[j] = uh[j]
-    _actuator(uc, ua, sat, dead)
-    for k in range(w.shape[0]):
-        w[k] = sig[n_r + k]
-    _plant_rhs(rhs, xs, ua, w, p, dx, fr_q, fr_v, fr_par, G, tmp, wt, fM, fb, ff, stuck)
-
-
-@nb.njit(cache=True)
 def _run(
     rhs,
     p,
@@ -442,14 +382,11 @@ def _run(
     ua0 = np.empty(nu)
     w = np.zeros(n_q)
     wt = np.zeros(n_q)
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    c1 = np.zeros(nc)
-    c2 = np.zeros(nc)
-    c3 = np.zeros(nc)
-    c4 = np.zeros(nc)
+    kk = np.empty((4, nx))
+    cc = np.zeros((4, nc))
+    dx = np.empty(nx)
+    dxc = np.zeros(nc)
+    n_spec = spec.shape[0]
     xt = np.empty(nx)
     xct = np.empty(nc)
     xold = np.empty(nx)
@@ -513,201 +450,101 @@ def _run(
             ts = t + s * h
             te = t + dt if s == n_sub - 1 else ts + h
             row = (j * n_sub + s) * 3
-            _stage(
-                rhs,
-                p,
-                ts,
-                False,
-                tol,
-                row,
-                x,
-                xc,
-                uh,
-                continuous,
-                A,
-                B,
-                C,
-                D,
-                ulo,
-                uhi,
-                aw,
-                spec,
-                table,
-                ext,
-                n_r,
-                sig,
-                v,
-                uc,
-                ua,
-                w,
-                sat,
-                dead,
-                fr_q,
-                fr_v,
-                fr_par,
-                k1,
-                c1,
-                G,
-                tmp,
-                wt,
-                fM,
-                fb,
-                ff,
-                stuck,
-            )
-            if s == 0:
-                for i in range(nu):
-                    uc0[i] = uc[i]
-                    ua0[i] = ua[i]
+            # The four RK4 stages in one loop, written out with no helper calls but the plant's
+            # rhs: every call with array arguments costs reference counting on the hot path.
+            for st in range(4):
+                if st == 0:
+                    tt, left, a, roff = ts, False, 0.0, 0
+                    for i in range(nx):
+                        xt[i] = x[i]
+                    for i in range(nc):
+                        xct[i] = xc[i]
+                else:
+                    if st == 3:
+                        tt, left, a, roff = te, True, h, 2
+                    else:
+                        tt, left, a, roff = ts + 0.5 * h, False, 0.5 * h, 1
+                    for i in range(nx):
+                        xt[i] = x[i] + a * kk[st - 1, i]
+                    if continuous:
+                        for i in range(nc):
+                            xct[i] = xc[i] + a * cc[st - 1, i]
+                # stages 2 and 3 share their instant: their signals are the same
+                if n_spec > 0 and st != 2:
+                    eval_signals(spec, table, ext, row + roff, tt, left, tol, sig)
                 if continuous:
-                    for i in range(n_r):
-                        rs[i] = sig[i]
+                    # u = sat(C xc + D [r; x]) and ẋc = A xc + B [r; x] with anti-windup
+                    for jj in range(nu):
+                        acc = 0.0
+                        for i in range(nc):
+                            acc += C[jj, i] * xct[i]
+                        for i in range(n_r):
+                            acc += D[jj, i] * sig[i]
+                        for i in range(nx):
+                            acc += D[jj, n_r + i] * xt[i]
+                        uc[jj] = acc
+                    for i in range(nc):
+                        acc = 0.0
+                        for kq in range(nc):
+                            acc += A[i, kq] * xct[kq]
+                        for kq in range(n_r):
+                            acc += B[i, kq] * sig[kq]
+                        for kq in range(nx):
+                            acc += B[i, n_r + kq] * xt[kq]
+                        dxc[i] = acc
+                    for jj in range(nu):
+                        d = 0.0
+                        if uc[jj] > uhi[jj]:
+                            uc[jj] = uhi[jj]
+                            d = 1.0
+                        elif uc[jj] < ulo[jj]:
+                            uc[jj] = ulo[jj]
+                            d = -1.0
+                        if d != 0.0:
+                            for i in range(nc):
+                                if aw[i] != 0.0 and dxc[i] * C[jj, i] * d > 0.0:
+                                    dxc[i] = 0.0
+                else:
+                    for jj in range(nu):
+                        uc[jj] = uh[jj]
+                # actuator: saturation, then dead band
+                for jj in range(nu):
+                    uu = uc[jj]
+                    if uu > sat[jj]:
+                        uu = sat[jj]
+                    elif uu < -sat[jj]:
+                        uu = -sat[jj]
+                    if dead[jj] > 0.0:
+                        if abs(uu) <= dead[jj]:
+                            uu = 0.0
+                        elif uu > 0.0:
+                            uu -= dead[jj]
+                        else:
+                            uu += dead[jj]
+                    ua[jj] = uu
+                for kq in range(n_q):
+                    w[kq] = sig[n_r + kq]
+                if nf == 0:
+                    rhs(xt, ua, w, p, dx)
+                else:
+                    _plant_rhs(rhs, xt, ua, w, p, dx, fr_q, fr_v, fr_par, G, tmp, wt, fM, fb, ff, stuck)
+                for i in range(nx):
+                    kk[st, i] = dx[i]
+                if continuous:
+                    for i in range(nc):
+                        cc[st, i] = dxc[i]
+                if st == 0 and s == 0:
+                    for i in range(nu):
+                        uc0[i] = uc[i]
+                        ua0[i] = ua[i]
+                    if continuous:
+                        for i in range(n_r):
+                            rs[i] = sig[i]
             for i in range(nx):
-                xt[i] = x[i] + 0.5 * h * k1[i]
+                x[i] += h / 6.0 * (kk[0, i] + 2.0 * kk[1, i] + 2.0 * kk[2, i] + kk[3, i])
             if continuous:
                 for i in range(nc):
-                    xct[i] = xc[i] + 0.5 * h * c1[i]
-            _stage(
-                rhs,
-                p,
-                ts + 0.5 * h,
-                False,
-                tol,
-                row + 1,
-                xt,
-                xct,
-                uh,
-                continuous,
-                A,
-                B,
-                C,
-                D,
-                ulo,
-                uhi,
-                aw,
-                spec,
-                table,
-                ext,
-                n_r,
-                sig,
-                v,
-                uc,
-                ua,
-                w,
-                sat,
-                dead,
-                fr_q,
-                fr_v,
-                fr_par,
-                k2,
-                c2,
-                G,
-                tmp,
-                wt,
-                fM,
-                fb,
-                ff,
-                stuck,
-            )
-            for i in range(nx):
-                xt[i] = x[i] + 0.5 * h * k2[i]
-            if continuous:
-                for i in range(nc):
-                    xct[i] = xc[i] + 0.5 * h * c2[i]
-            _stage(
-                rhs,
-                p,
-                ts + 0.5 * h,
-                False,
-                tol,
-                row + 1,
-                xt,
-                xct,
-                uh,
-                continuous,
-                A,
-                B,
-                C,
-                D,
-                ulo,
-                uhi,
-                aw,
-                spec,
-                table,
-                ext,
-                n_r,
-                sig,
-                v,
-                uc,
-                ua,
-                w,
-                sat,
-                dead,
-                fr_q,
-                fr_v,
-                fr_par,
-                k3,
-                c3,
-                G,
-                tmp,
-                wt,
-                fM,
-                fb,
-                ff,
-                stuck,
-            )
-            for i in range(nx):
-                xt[i] = x[i] + h * k3[i]
-            if continuous:
-                for i in range(nc):
-                    xct[i] = xc[i] + h * c3[i]
-            _stage(
-                rhs,
-                p,
-                te,
-                True,
-                tol,
-                row + 2,
-                xt,
-                xct,
-                uh,
-                continuous,
-                A,
-                B,
-                C,
-                D,
-                ulo,
-                uhi,
-                aw,
-                spec,
-                table,
-                ext,
-                n_r,
-                sig,
-                v,
-                uc,
-                ua,
-                w,
-                sat,
-                dead,
-                fr_q,
-                fr_v,
-                fr_par,
-                k4,
-                c4,
-                G,
-                tmp,
-                wt,
-                fM,
-                fb,
-                ff,
-                stuck,
-            )
-            for i in range(nx):
-                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if continuous:
-                for i in range(nc):
-                    xc[i] += h / 6.0 * (c1[i] + 2.0 * c2[i] + 2.0 * c3[i] + c4[i])
+                    xc[i] += h / 6.0 * (cc[0, i] + 2.0 * cc[1, i] + 2.0 * cc[2, i] + cc[3, i])
         # divergence: keep the last finite state, record, stop
         bad = -1
         for i in range(nx):

@@ -104,6 +104,39 @@ def sample_ratio(T: float, dt: float) -> int:
     return int(m)
 
 
+_RHS_CACHE: dict[int, Any] = {}
+
+
+def _rhs_address(dispatcher: Any) -> Any:
+    """The plant's compiled rhs as a function pointer (numba's wrapper address protocol).
+
+    Passing the numba dispatcher itself to the kernel makes numba look its compiled version up
+    on every call (~70 µs); resolving the address once keeps a 1/60 s lab chunk cheap.
+    """
+    got = _RHS_CACHE.get(id(dispatcher))
+    if got is not None and got.dispatcher is dispatcher:
+        return got
+    from numba.core.types import WrapperAddressProtocol
+    from numba.experimental.function_type import _get_wrapper_address
+
+    from pendulab.sim._kernel import RHS_TYPE
+
+    class RhsAddress(WrapperAddressProtocol):  # type: ignore[misc]
+        def __init__(self) -> None:
+            self.dispatcher = dispatcher  # keeps the compiled code alive
+            self._sig = RHS_TYPE.signature
+            self._addr = int(_get_wrapper_address(dispatcher, self._sig))
+
+        def __wrapper_address__(self) -> int:
+            return self._addr
+
+        def signature(self) -> Any:
+            return self._sig
+
+    got = _RHS_CACHE[id(dispatcher)] = RhsAddress()
+    return got
+
+
 class Simulator:
     """One run of a plant in closed loop, advanced step by step in chunks.
 
@@ -142,7 +175,7 @@ class Simulator:
         self.plant = plant
         self.dt = _check_dt(dt)
         c = plant.compiled
-        self._rhs = c.rhs
+        self._rhs = _rhs_address(c.rhs)
         self.n_x, self.n_u, self.n_q = int(c.n_x), int(c.n_u), int(c.n_q)
         self.p = np.ascontiguousarray(np.array(c.p, dtype=np.float64))
         self.param_names = tuple(c.param_names)

@@ -72,7 +72,7 @@ def simulate_reference(
     tf = N * dt
     tol = 1e-9 * dt
     nc, nr = R.n_c, R.n_r
-    rhs, p = sim._rhs, sim.p
+    rhs, p = sim.plant.compiled.rhs, sim.p
     sigbuf = np.zeros(nr + nq)
     ext = np.zeros((1, 1))
     dx = np.zeros(nx)
