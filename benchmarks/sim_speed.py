@@ -106,6 +106,27 @@ def main() -> None:
     t_si, r_si = best_of(run_si, 2)
     rows.append(("scipy solve_ivp RK45 rtol 1e-9, Python rhs", t_si, np.abs(r_si.y.T - ref.x).max()))
 
+    # lab path: discrete law at 1 ms, saturation, encoders, noise, velocity filter; 1/60 s chunks
+    chain = NonIdealities(
+        saturation=ni.Saturation(10.0),
+        quantization=ni.Quantization({"x_c": ni.encoder_step(4096, 0.01482), "alpha": ni.encoder_step(4096)}),
+        noise=ni.Noise({"x_c": 1e-5, "alpha": 1e-4}),
+        velocity_filter=ni.VelocityFilter(["x_c", "alpha"]),
+    )
+    lab_law = StateFeedback(K, sample_time=DT)
+    sim = Simulator(plant, lab_law, x0=X0, nonideal=chain, seed=1)
+    sim.advance(17)
+    sim = Simulator(plant, lab_law, x0=X0, nonideal=chain, seed=1)
+    steps = [17 if i % 3 else 16 for i in range(600)]  # 600 chunks of 1/60 s = 10 s
+    # The lab steps a session in its own thread: its CPU is that thread's time (measured before
+    # the parallel Monte Carlo, whose worker threads would otherwise be counted while they idle).
+    cpu0 = time.thread_time()
+    w0 = time.perf_counter()
+    for n in steps:
+        sim.advance(n)
+    lab_cpu = (time.thread_time() - cpu0) / (sum(steps) * DT)
+    lab_wall = (time.perf_counter() - w0) / (sum(steps) * DT)
+
     # Monte Carlo: 1000 runs, ±10 % on the masses
     dists = {"Mp": ("relative_uniform", 0.1, 0.0), "Mc": ("relative_uniform", 0.1, 0.0)}
     monte_carlo(plant, law, distributions=dists, n_runs=4, t_final=0.01, x0=X0, progress=False)
@@ -122,25 +143,6 @@ def main() -> None:
     )
     t_mc = time.perf_counter() - t
     mc_rate = args.runs * T_FINAL / t_mc
-
-    # lab path: discrete law at 1 ms, saturation, encoders, noise, velocity filter; 1/60 s chunks
-    chain = NonIdealities(
-        saturation=ni.Saturation(10.0),
-        quantization=ni.Quantization({"x_c": ni.encoder_step(4096, 0.01482), "alpha": ni.encoder_step(4096)}),
-        noise=ni.Noise({"x_c": 1e-5, "alpha": 1e-4}),
-        velocity_filter=ni.VelocityFilter(["x_c", "alpha"]),
-    )
-    lab_law = StateFeedback(K, sample_time=DT)
-    sim = Simulator(plant, lab_law, x0=X0, nonideal=chain, seed=1)
-    sim.advance(17)
-    sim = Simulator(plant, lab_law, x0=X0, nonideal=chain, seed=1)
-    steps = [17 if i % 3 else 16 for i in range(600)]  # 600 chunks of 1/60 s = 10 s
-    cpu0 = time.process_time()
-    w0 = time.perf_counter()
-    for n in steps:
-        sim.advance(n)
-    lab_cpu = (time.process_time() - cpu0) / (sum(steps) * DT)
-    lab_wall = (time.perf_counter() - w0) / (sum(steps) * DT)
 
     print(f"IP02 SIP + LQR (u = -K x with K = {sign:+.0f} x thesis eq. 11.39), 10 s, states at 1 kHz")
     print(

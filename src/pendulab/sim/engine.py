@@ -105,6 +105,20 @@ def sample_ratio(T: float, dt: float) -> int:
 
 
 _RHS_CACHE: dict[int, Any] = {}
+_ENTRY: list[Any] = []
+
+
+def _kernel_entry() -> Any:
+    """The kernel's compiled entry point, called without the dispatcher's type resolution.
+
+    ``run`` has one explicit signature; going through its dispatcher would type-check its ~55
+    arguments on every 1/60 s chunk of the lab.
+    """
+    if not _ENTRY:
+        from pendulab.sim._kernel import run
+
+        _ENTRY.append(run.overloads[run.signatures[0]].entry_point)
+    return _ENTRY[0]
 
 
 def _rhs_address(dispatcher: Any) -> Any:
@@ -486,8 +500,7 @@ class Simulator:
         return ext
 
     def _chunk(self, n: int) -> int:
-        from pendulab.sim._kernel import run
-
+        run = _kernel_entry()
         if self.law.revision != self._rev:
             self._realize()
         k0 = self.k
