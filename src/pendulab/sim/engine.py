@@ -117,7 +117,7 @@ def _kernel_entry() -> Any:
     if not _ENTRY:
         from pendulab.sim._kernel import run
 
-        _ENTRY.append(run.overloads[run.signatures[0]].entry_point)
+        _ENTRY.append(run.overloads[run.signatures[0]].entry_point)  # type: ignore[attr-defined]
     return _ENTRY[0]
 
 
