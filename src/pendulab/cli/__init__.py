@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from ..errors import PendulabError
 from . import design as design_cmd
 from . import plants as plants_cmd
+from . import reproduce as reproduce_cmd
 from . import simulate as simulate_cmd
 from . import sweep as sweep_cmd
 from . import tour as tour_cmd
@@ -31,7 +32,7 @@ EPILOG = """examples:
 """
 
 #: command modules: each has ``add_parser(subparsers)`` registering its own ``run`` function
-COMMANDS = [plants_cmd, design_cmd, simulate_cmd, sweep_cmd, tour_cmd]
+COMMANDS = [plants_cmd, design_cmd, simulate_cmd, sweep_cmd, tour_cmd, reproduce_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,74 @@
+"""``pendulab reproduce [SOURCE] [--out report.html] [--json]``: the reproduction report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ..errors import ParameterError
+
+HELP = """examples:
+  pendulab reproduce                       all four documents → report.html
+  pendulab reproduce thesis --out thesis.html
+  pendulab reproduce 001                   the ball-balancer paper (seed id)
+  pendulab reproduce furuta --json         every row as JSON on stdout
+  pendulab reproduce --json --out r.html   HTML file and JSON on stdout
+
+sources: thesis (000), ball-balancer (001), furuta (002), slides (003), or a seed file name.
+exit status: 0 when every row is reproduced or explained, 1 when a row differs, 2 for bad input.
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="regenerate every published number and figure next to the printed value",
+        description="Recompute every number the source documents publish, compare it with the "
+                    "printed value (0.1 % or the printed precision) and write one self-contained "
+                    "HTML report.",
+        epilog=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("source", nargs="?", default=None,
+                   help="thesis, ball-balancer, furuta, slides or a seed id (default: all)")
+    p.add_argument("--out", default=None, metavar="FILE.html",
+                   help="HTML report to write (default report.html; not written with --json "
+                        "unless given)")
+    p.add_argument("--json", action="store_true", help="print every row and the counts as JSON")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..reproduce import resolve_source
+    from ..reproduce.report import build_report
+
+    sources = None if args.source is None else [resolve_source(args.source)]
+    out = args.out if args.out is not None else (None if args.json else "report.html")
+    if out is not None:
+        parent = Path(out).resolve().parent
+        if not parent.is_dir():
+            raise ParameterError(f"--out {out!r}: folder {str(parent)!r} does not exist")
+        try:
+            with open(out, "a", encoding="utf-8"):
+                pass
+        except OSError as exc:
+            raise ParameterError(f"--out {out!r} is not writable: {exc.strerror}") from None
+    rep = build_report(sources, out=out, figures=out is not None)
+    counts = rep.counts()
+    if args.json:
+        doc = rep.to_dict()
+        if rep.html_path is not None:
+            doc["html"] = str(rep.html_path)
+        print(json.dumps(doc, indent=1, ensure_ascii=False))
+    else:
+        for name, c in counts.items():
+            print(f"{name:14s} reproduced {c['reproduced']:4d}   differs-explained "
+                  f"{c['differs-explained']:4d}   differs {c['differs']:4d}")
+        for r in rep.rows:
+            if r.verdict == "differs":
+                print(f"  differs: {r.id} ({r.quantity}): published {r.published}, ours "
+                      f"{r.ours if not isinstance(r.ours, float) else f'{r.ours:.6g}'}")
+        if rep.html_path is not None:
+            print(f"report: {rep.html_path}  ({rep.seconds.get('total', 0):.1f} s)")
+    return 0 if rep.ok else 1

@@ -1,0 +1,424 @@
+"""Dissertation 002 — L. R. C. Moura, *Modelagem matemática e controle de um pêndulo de Furuta*
+(UTFPR 2021).
+
+The linearization from Table 2 (eqs 182–183) and of the virtual prototype (eqs 186–187), the tracking
+controller by eigenvector assignment (eqs 190–193), LQR with integral action (eqs 194–199 and the
+eigenvalues of section 6.2), the NRMSE of linear and nonlinear models (Tables 5–6, eq. 200), the
+transient metrics of Table 7, and the figures of chapter 7 (step, square, sine and ramp references,
+the 0.3 N·m disturbance), all from pendulab's ``furuta`` plant (presets ``table2`` and
+``virtual-prototype``; the latter stands in for the ADAMS model).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from ._common import matrix_rows, png_figure, step_of
+from .compare import Explanation, Row, claim, compare, printed_tolerance
+
+SOURCE = "002"
+POLES = [-4.0, -4.2, -4.4, -4.6, -4.8]  # section 6.1
+Q = np.diag([0.001, 0.01, 1e-4, 1e-4, 10.0])  # eq. 194
+R = 15.0  # eq. 195
+#: x_vp = P x: the virtual prototype's state order [θ̇1, θ1, θ̇2, θ2] from pendulab's [θ1, θ2, θ̇1, θ̇2]
+P_VP = np.array([[0, 0, 1, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 1, 0, 0]], dtype=float)
+E = np.array([[1.0, 0.0, 0.0, 0.0]])
+#: section 7.1: the arm reference visits π/3, π/2, π, 2π/3; the text places the third change at
+#: t = 20 s ("entre os instantes t = 20s e t = 25s"), so one value every 10 s, 40 s in all
+SCHEDULE_T = [0.0, 10.0, 20.0, 30.0]
+SCHEDULE_V = [math.pi / 3, math.pi / 2, math.pi, 2 * math.pi / 3]
+T_NRMSE = 40.0
+PUBLISHED: dict[str, Any] = {
+    "190": ["0.2271", "-1.7318", "0.1085", "-0.2431"], "191": "-0.1990",
+    "192": ["0.1060", "0.2220", "-0.2367", "-1.6961"], "193": "-0.1946",
+    "196": ["-0.5778", "2.5781", "-0.2044", "0.3749"], "197": "0.8165",
+    "198": ["-0.2044", "-0.5784", "0.3717", "2.5642"], "199": "0.8165",
+}
+TABLE5 = {"lin-f": "0.5542", "lin-vp": "0.5543", "nl-f": "0.5545", "nl-vp": "0.5548"}
+TABLE6 = {"lin-f": "0.5960", "lin-vp": "0.5963", "nl-f": "0.5989", "nl-vp": "0.5987"}
+MODEL_NAMES = {"lin-f": "linear, formulations", "lin-vp": "linear, virtual prototype",
+               "nl-f": "nonlinear, formulations", "nl-vp": "nonlinear, virtual prototype"}
+TABLE7 = {  # Mp %, tr, tp, ts, td
+    "tracking": ["0.515", "3.870", "4.747", "4.75", "1.049"],
+    "lqri": ["3.846", "1.136", "1.399", "2.460", "0.696"],
+}
+
+
+#: rows pendulab does not reproduce and cannot explain with a check: verdict "differs", with what is
+#: known in the note (docs/reproduction.md).  The tests assert that exactly these rows differ.
+OPEN: dict[str, str] = {
+    "T7-lqri-Mp": "Open. The LQR-I step response is computed with pendulab's gains (equal to eqs "
+                  "196–199 to four digits) and with the printed ones, on "
+                  "both nonlinear models (Table 2: 4.02 %; virtual prototype: 3.87 %), linear and "
+                  "nonlinear agree; the delay time td reproduces to 0.01 %, so the time origin and "
+                  "the early response are the same. What produced 3.846 % is not stated.",
+    "T7-lqri-tr": "Open (0.3 % off, outside the printed precision): see T7-lqri-Mp.",
+    "T7-lqri-tp": "Open (2 % off): the peak is flat, so tp read from a coarse output grid (the "
+                  "dissertation's Simulink step is not stated) moves a lot; not checked.",
+    "T7-lqri-ts": "Open: pendulab's 2 % settling time is 1.65 s (5 % band: 1.04 s); 2.460 s is "
+                  "not reached with either band. The dissertation says the values were taken "
+                  "from the graph of Fig. 36.",
+}
+
+
+class _Law:
+    """One controller in pendulab's order: u = −K x − K_i z, ż = r − E x."""
+
+    def __init__(self, K: np.ndarray, K_i: np.ndarray) -> None:
+        self.K, self.K_i = np.atleast_2d(K), np.atleast_2d(K_i)
+
+    def law(self) -> Any:
+        from ..control import StateFeedback
+
+        return StateFeedback(self.K, K_i=self.K_i, E=E)
+
+    def closed_loop(self, A: np.ndarray, B: np.ndarray) -> Any:
+        import control
+
+        Acl = np.block([[A - B @ self.K, -B @ self.K_i], [-E, np.zeros((1, 1))]])
+        Bcl = np.vstack([np.zeros((4, 1)), [[1.0]]])
+        Ccl = np.vstack([np.hstack([np.eye(4), np.zeros((4, 1))]), -np.hstack([self.K, self.K_i])])
+        return control.ss(Acl, Bcl, Ccl, 0)
+
+
+@lru_cache(maxsize=1)
+def _designs() -> dict[Any, Any]:
+    from ..design import lqr_integral, tracking_controller
+    from ..plants import get_plant
+
+    f = get_plant("furuta", preset="table2")
+    vp = get_plant("furuta", preset="virtual-prototype")
+    lf, lv = f.linearize(), vp.linearize()
+    Af, Bf = np.asarray(lf.A), np.asarray(lf.B)
+    Av, Bv = P_VP @ np.asarray(lv.A) @ P_VP.T, P_VP @ np.asarray(lv.B)
+    Ev = E @ P_VP.T  # [0 1 0 0] in the prototype's order
+    d: dict[Any, Any] = {"f": f, "vp": vp, "Af": Af, "Bf": Bf, "Av": Av, "Bv": Bv,
+                         "Av_ours_order": np.asarray(lv.A), "Bv_ours_order": np.asarray(lv.B)}
+    d["trk-f"] = tracking_controller(Af, Bf, E, POLES)
+    d["trk-vp"] = tracking_controller(Av, Bv, Ev, POLES)
+    # eq. 194 applies Q to whatever state order the model has (Appendix D): unpermuted on VP
+    d["lqri-f"] = lqr_integral(Af, Bf, E, Q, R)
+    d["lqri-vp"] = lqr_integral(Av, Bv, Ev, Q, R)
+    d["laws"] = {
+        ("tracking", "f"): _Law(d["trk-f"].K, d["trk-f"].K_i),
+        ("tracking", "vp"): _Law(d["trk-vp"].K @ P_VP, d["trk-vp"].K_i),
+        ("lqri", "f"): _Law(d["lqri-f"].K, d["lqri-f"].K_i),
+        ("lqri", "vp"): _Law(d["lqri-vp"].K @ P_VP, d["lqri-vp"].K_i),
+    }
+    return d
+
+
+def _schedule(t: np.ndarray) -> np.ndarray:
+    idx = np.searchsorted(SCHEDULE_T, t, side="right") - 1
+    return np.asarray(SCHEDULE_V)[np.clip(idx, 0, len(SCHEDULE_V) - 1)]
+
+
+@lru_cache(maxsize=1)
+def _runs() -> dict[Any, Any]:
+    import control
+
+    from ..sim import signals, simulate
+
+    d = _designs()
+    runs: dict[Any, Any] = {}
+    t = np.linspace(0.0, T_NRMSE, int(T_NRMSE * 1000) + 1)
+    ref = _schedule(t)
+    sched = signals.schedule(SCHEDULE_T, SCHEDULE_V)
+    for ctrl in ("tracking", "lqri"):
+        for model in ("f", "vp"):
+            law = d["laws"][(ctrl, model)]
+            A, B = (d["Af"], d["Bf"]) if model == "f" else (d["Av_ours_order"], d["Bv_ours_order"])
+            lin = control.forced_response(law.closed_loop(A, B), T=t, U=ref)
+            runs[(ctrl, f"lin-{model}")] = (t, np.asarray(lin.outputs[0]), ref)
+            plant = d[model]
+            tr = simulate(plant, law.law(), t_final=T_NRMSE, reference=sched, seed=0)
+            runs[(ctrl, f"nl-{model}")] = (tr.t, tr["theta1"], tr.r[:, 0])
+            runs[(ctrl, f"traj-{model}")] = tr
+        f = d["f"]
+        law = d["laws"][(ctrl, "f")]
+        step = signals.step(math.pi / 3)
+        runs[(ctrl, "step")] = simulate(f, law.law(), t_final=15.0, reference=step, seed=0)
+        runs[(ctrl, "step-vp")] = simulate(d["vp"], d["laws"][(ctrl, "vp")].law(), t_final=15.0,
+                                           reference=step, seed=0)
+        runs[(ctrl, "dist")] = simulate(
+            f, law.law(), t_final=10.0, reference=step, seed=0,
+            disturbances=[signals.force_pulse("theta1", 0.3, 4.0, 4.2)])
+        runs[(ctrl, "dist045")] = simulate(
+            f, law.law(), t_final=10.0, reference=step, seed=0,
+            disturbances=[signals.force_pulse("theta1", 0.45, 4.0, 4.2)])
+        runs[(ctrl, "square")] = simulate(
+            f, law.law(), t_final=40.0, seed=0,
+            reference=signals.square((0.0, math.pi / 3), period=20.0))
+        runs[(ctrl, "sine")] = simulate(f, law.law(), t_final=40.0, seed=0,
+                                        reference=signals.sine(1.0, 0.05))
+        runs[(ctrl, "ramp")] = simulate(f, law.law(), t_final=20.0, seed=0,
+                                        reference=signals.ramp(1.0))
+    return runs
+
+
+def _gain_rows(eq: str, label: str, k1: np.ndarray, k2: float, on_printed: tuple[Any, Any] | None = None,
+               note: str = "") -> list[Row]:
+    """Rows for K1 (4 entries) and K2 of one published gain pair, designed on pendulab's model.
+
+    ``on_printed``: (K1, K2) of the same design on the matrices as printed, the check behind the
+    explanation for the virtual prototype (whose pendulab model differs from eqs 186–187 by ≤ 0.11 %).
+    """
+    out: list[Row] = []
+    eq2 = str(int(eq) + 1)
+    expl: list[Explanation | None] = [None] * 5
+    if on_printed is not None:
+        kp1, kp2 = np.ravel(on_printed[0]), float(np.ravel(on_printed[1])[0])
+        texts = [*PUBLISHED[eq], PUBLISHED[eq2]]
+        vals = [*kp1, kp2]
+        ok = all(abs(v - float(t)) <= printed_tolerance(t) for v, t in zip(vals, texts))
+        for i in range(5):
+            expl[i] = Explanation(
+                "model", "pendulab's virtual-prototype model reproduces eqs 186–187 to 0.11 % "
+                "(row 187-B(1): the ADAMS arm is 0.2163 m long, not Table 2's 0.216 m); the "
+                "gains inherit that residual. The same design on the matrices as printed "
+                "(186–187) gives the published gains.", holds=ok,
+                evidence=f"on the printed matrices: {vals[i]:.5f}.")
+    for i, text in enumerate(PUBLISHED[eq]):
+        out.append(compare(f"{eq}-K1-{i + 1}", SOURCE, f"{label}: K1({i + 1})", f"eq. {eq}", text,
+                           k1[i], note=note if i == 0 else "", explain=expl[i]))
+    out.append(compare(f"{eq2}-K2", SOURCE, f"{label}: K2", f"eq. {eq2}", PUBLISHED[eq2], k2,
+                       explain=expl[4]))
+    return out
+
+
+def rows() -> list[Row]:
+    """Every published number of the dissertation with pendulab's value and a verdict."""
+    d = _designs()
+    f = d["f"]
+    out: list[Row] = []
+    # -- linearizations -----------------------------------------------------------------------------
+    app = f.with_params()
+    A_app = d["Af"].copy()
+    A_app[2:, 1] *= -1
+    from ..design import tracking_controller
+
+    trk_app = tracking_controller(A_app, d["Bf"], E, POLES)
+    pub190 = np.array([float(s) for s in PUBLISHED["190"]])
+    appendix_off = float(np.max(np.abs(trk_app.K1.ravel() - pub190)))
+    out += matrix_rows("182-A", SOURCE, "A (Table 2, slender rod)", "eq. 182", [
+        ["0", "0", "1", "0"], ["0", "0", "0", "1"], ["0", "36.8369", "0", "0"], ["0", "73.53", "0", "0"]
+    ], d["Af"])
+    out += matrix_rows("183-B", SOURCE, "B (Table 2)", "eq. 183", ["0", "0", "202.016", "180.625"],
+                       d["Bf"].ravel())
+    misprint = Explanation(
+        "misprint", "Appendices C and D write A(3,2) = −36.8369 and A(4,2) = −73.53 (a hanging "
+        "pendulum's signs). Eq. 182 has them positive, an upright pendulum is unstable (A(4,2) > 0), "
+        "and only the positive entries give the published tracking gains (eq. 190).",
+        corrected="36.8369", holds=appendix_off > 0.1,
+        evidence=f"with the appendix's signs the tracking K1 misses eq. 190 by up to {appendix_off:.3f}.")
+    out.append(compare("C-A32", SOURCE, "A(3,2) as the Appendix C/D listing prints it",
+                       "Appendices C, D", "-36.8369", d["Af"][2, 1], explain=misprint))
+    short = app.with_params(L1=0.0216).linearize().A[2, 1]
+    out.append(compare(
+        "T3-L1", SOURCE, "arm length (Quanser data)", "Table 3", "0.0216", f.params.L1, unit="m",
+        explain=Explanation(
+            "misprint", "Table 3 prints the arm and pendulum lengths ten times too small (0.0216 "
+            "and 0.0337 m); Table 2 gives L1 = 0.216 m, L2 = 0.33703 m, and only L1 = 0.216 m "
+            "reproduces A(3,2) = 36.8369 of eq. 182.", corrected="0.216",
+            holds=abs(short - 36.8369) > 1.0,
+            evidence=f"with L1 = 0.0216 m, A(3,2) would be {short:.3f}.")))
+    vp_expl = Explanation(
+        "model", "The ADAMS model's arm is longer than Table 2's 0.216 m: inverting eqs 186–187 "
+        "gives L1 = c/(l2 m2) = 0.21630 m and, independently, √((J0 − I1yy − I2xx − m1 l1²)/m2) = "
+        "0.21630 m. Table 2/4 do not state it; pendulab does not tune it in.",
+        holds=True)
+    A_vp, B_vp = d["Av"], d["Bv"]
+    a14, a34, b1, b3 = 37.7345, 74.7420, 205.6364, 185.0149
+    G = a14 / b3
+    r0, r2 = a34 / a14, b1 / b3
+    c = 1.0 / (b3 * (r0 * r2 - 1.0))
+    L1_c = c / (G / f.params.g)
+    vp_expl = Explanation(vp_expl.kind, vp_expl.reason, holds=abs(L1_c / 0.216 - 1) > 1e-3,
+                          evidence=f"L1 implied by eqs 186–187: {L1_c:.5f} m.")
+    out += matrix_rows("186-A", SOURCE, "A (virtual prototype, state [θ̇1 θ1 θ̇2 θ2])", "eq. 186", [
+        ["0", "-6.4e-15", "0", "37.7345"], ["1", "0", "0", "0"], ["0", "-6.3e-15", "0", "74.7420"],
+        ["0", "0", "1", "0"]], A_vp)
+    out += matrix_rows("187-B", SOURCE, "B (virtual prototype)", "eq. 187",
+                       ["205.6364", "0", "185.0149", "0"], B_vp.ravel(), explain={(1,): vp_expl})
+    # -- tracking (190–193) and LQR-I (196–199), designed on pendulab's linearizations ----------------
+    from ..design import lqr_integral
+
+    Av_pr = np.array([[0, -6.4e-15, 0, 37.7345], [1, 0, 0, 0], [0, -6.3e-15, 0, 74.7420],
+                      [0, 0, 1, 0]])
+    Bv_pr = np.array([[205.6364], [0.0], [185.0149], [0.0]])
+    Ev = np.array([[0.0, 1.0, 0.0, 0.0]])
+    trk_pr = tracking_controller(Av_pr, Bv_pr, Ev, POLES)
+    lqri_pr = lqr_integral(Av_pr, Bv_pr, Ev, Q, R)
+    out += _gain_rows("190", "tracking, formulations", d["trk-f"].K1.ravel(),
+                      float(d["trk-f"].K2[0, 0]),
+                      note="Eq. 14: u = K1 x + K2 z (pendulab's K = −K1, K_i = −K2).")
+    out += _gain_rows("192", "tracking, virtual prototype", d["trk-vp"].K1.ravel(),
+                      float(d["trk-vp"].K2[0, 0]), on_printed=(trk_pr.K1, trk_pr.K2))
+    out += _gain_rows("196", "LQR-I, formulations", d["lqri-f"].K1.ravel(),
+                      float(d["lqri-f"].K2[0, 0]))
+    out += _gain_rows("198", "LQR-I, virtual prototype", d["lqri-vp"].K1.ravel(),
+                      float(d["lqri-vp"].K2[0, 0]), on_printed=(lqri_pr.K1, lqri_pr.K2),
+                      note="Q of eq. 194 applied unpermuted to the prototype's state order, as "
+                           "Appendix D does.")
+    # eigenvalues of section 6.2: printed once, "for the values of Q and R"
+    def eig_values(model: str) -> dict[str, float]:
+        ev = np.asarray(d[f"lqri-{model}"].poles)
+        pair = ev[ev.imag > 1e-9][0]
+        reals = np.sort(ev[np.abs(ev.imag) <= 1e-9].real)
+        return {"-2.5834": pair.real, "3.9166": pair.imag, "-9.3798": reals[0],
+                "-8.0587": reals[1], "-4.1159": reals[2]}
+
+    vp_ev, f_ev = eig_values("vp"), eig_values("f")
+    for model, tag, eigs in (("vp", "VP", vp_ev), ("f", "formulations", f_ev)):
+        for text, part in (("-2.5834", "re"), ("3.9166", "im"), ("-9.3798", "re"), ("-8.0587", "re"),
+                           ("-4.1159", "re")):
+            expl = None
+            if model == "f":
+                expl = Explanation(
+                    "contradiction", "Section 6.2 prints one set of eigenvalues 'for the values "
+                    "of Q and R' of both models; they are the virtual prototype's (rows 6.2-eig-VP). "
+                    "On the eq. 182–183 model the same Q, R give other eigenvalues.",
+                    holds=abs(vp_ev[text] - float(text)) <= printed_tolerance(text),
+                    evidence=f"virtual prototype: {vp_ev[text]:.4f}.")
+            out.append(compare(f"6.2-eig-{tag}-{text}", SOURCE,
+                               f"LQR-I closed-loop eigenvalue ({part}), {tag} model",
+                               "section 6.2", text, eigs[text], explain=expl))
+    # -- Tables 5 and 6: NRMSE of the arm angle against the reference ----------------------------------
+    from ..analysis import nrmse
+
+    runs = _runs()
+    values: dict[tuple[str, str], Any] = {
+        (c, k): nrmse(runs[(c, k)][1], runs[(c, k)][2]) for c in ("tracking", "lqri") for k in MODEL_NAMES
+    }
+    spread = max(max(values[(c, k)] for k in MODEL_NAMES) - min(values[(c, k)] for k in MODEL_NAMES)
+                 for c in ("tracking", "lqri"))
+    better = all(values[("lqri", k)] > values[("tracking", k)] for k in MODEL_NAMES)
+    nrmse_why = Explanation(
+        "unstated", "The NRMSE of a staircase reference is set by how long each value is held "
+        "against the controller's lag, and by where the samples fall; the dissertation prints "
+        "neither (the text only places the third change at t = 20 s; Simulink's variable-step "
+        "output grid is denser during the transients, which lowers the NRMSE). What the tables "
+        "are used for holds in pendulab: the four models agree to the third decimal and LQR-I "
+        "tracks better than the tracking controller for every model.",
+        holds=spread < 5e-3 and better,
+        evidence=f"largest spread over the four models {spread:.4f}; LQR-I better for all: {better}.")
+    for ctrl, table, label in (("tracking", TABLE5, "Table 5"), ("lqri", TABLE6, "Table 6")):
+        for key, text in table.items():
+            out.append(compare(
+                f"{label.split()[1]}-{key}", SOURCE, f"NRMSE of θ1, {ctrl}, {MODEL_NAMES[key]}",
+                f"{label}, eq. 200", text, values[(ctrl, key)], explain=nrmse_why,
+                note="pendulab: reference π/3, π/2, π, 2π/3 changed every 10 s, 40 s, θ1 sampled "
+                     "every 1 ms."))
+    # -- Table 7: transient metrics of the step 0 → π/3 (nonlinear model, formulations) ---------------
+    # Linear interpolation on the 1 ms grid: the cubic-spline root finder of analysis.step_metrics
+    # reports spurious late band crossings on these records (reported to the analysis module).
+    names = ["Mp", "tr", "tp", "ts", "td"]
+    import control
+
+    K1p = np.array([[float(v) for v in PUBLISHED["190"]]])
+    K2p = np.array([[float(PUBLISHED["191"])]])
+    A182 = np.array([[0, 0, 1, 0], [0, 0, 0, 1], [0, 36.8369, 0, 0], [0, 73.53, 0, 0]])
+    B183 = np.array([[0.0], [0.0], [202.016], [180.625]])
+    lin_pub = _Law(-K1p, -K2p).closed_loop(A182, B183)
+    t_lin = np.linspace(0.0, 15.0, 15001)
+    y_lin = np.asarray(control.step_response(lin_pub, T=t_lin).outputs)[0].ravel()
+    m_lin = step_of(t_lin, y_lin, final=1.0, interpolation="linear")
+    for ctrl in ("tracking", "lqri"):
+        tr = runs[(ctrl, "step")]
+        m = step_of(tr.t, tr["theta1"], final=math.pi / 3, interpolation="linear")
+        tv = runs[(ctrl, "step-vp")]
+        mv = step_of(tv.t, tv["theta1"], final=math.pi / 3, interpolation="linear")
+        ours = [m.overshoot_pct, m.rise_time_0_100, m.peak_time, m.settling_time, m.delay_time]
+        vp_ours = [mv.overshoot_pct, mv.rise_time_0_100, mv.peak_time, mv.settling_time,
+                   mv.delay_time]
+        for name, text, v, vv in zip(names, TABLE7[ctrl], ours, vp_ours):
+            unit = "%" if name == "Mp" else "s"
+            expl = None
+            if ctrl == "tracking" and name == "ts":
+                expl = Explanation(
+                    "contradiction", "Table 7 gives the tracking controller Mp = 0.515 % < 2 %, "
+                    "so by the 2 % definition of section 3.5 the response enters the band before "
+                    "it first reaches the reference: ts must be shorter than tr (0–100 %) = 3.870 s. "
+                    "The printed ts = 4.75 s ≈ tp = 4.747 s cannot follow that definition.",
+                    holds=m.overshoot_pct < 2.0 and (m.settling_time or 9e9) < (m.rise_time_0_100 or 0),
+                    evidence=f"ours: ts = {m.settling_time:.3f} s < tr = {m.rise_time_0_100:.3f} s.")
+            elif ctrl == "tracking" and name in ("Mp", "tr", "tp"):
+                expl = Explanation(
+                    "contradiction", "The dissertation's own linear model (eqs 182–183) with its "
+                    "printed gains (eqs 190–191) has no measurable overshoot — its closed-loop "
+                    "poles are real or nearly so — and pendulab's nonlinear model agrees. "
+                    "Table 7's Mp = 0.515 %, and the tr (0–100 %) and tp that an overshoot "
+                    "defines, describe a different response than the one its model and gains give.",
+                    holds=m_lin.overshoot_pct < 0.05 and m.overshoot_pct < 0.05,
+                    evidence=f"printed model and gains: Mp = {m_lin.overshoot_pct:.2g} %, tr (0–100 %) "
+                             f"= {m_lin.rise_time_0_100:.3f} s; nonlinear: Mp = {m.overshoot_pct:.2g} %.")
+            out.append(compare(
+                f"T7-{ctrl}-{name}", SOURCE, f"{ctrl}: {name} of θ1 for a step 0 → π/3",
+                "Table 7, Fig. 36", text, v, unit=unit,
+                note=f"Nonlinear Table 2 model (the dissertation does not say which nonlinear "
+                     f"model); virtual-prototype model: {vv:.4g}." if vv is not None else "",
+                explain=expl))
+            if out[-1].verdict == "differs" and out[-1].id in OPEN:
+                from dataclasses import replace
+
+                out[-1] = replace(out[-1], note=out[-1].note.replace(
+                    "no explanation: a discrepancy to investigate", OPEN[out[-1].id]))
+    # -- claims of chapters 6–7 ------------------------------------------------------------------------
+    for ctrl, label in (("tracking", "tracking"), ("lqri", "LQR-I")):
+        sq = runs[(ctrl, "square")]
+        th2 = float(np.max(np.abs(sq["theta2"])))
+        out.append(claim(f"7.2-square-{ctrl}", SOURCE, f"{label}: |θ2| during the square wave "
+                         "0 ↔ π/3 stays below 0.1 rad", "section 7.2, Fig. 33", "|θ2| < 0.1",
+                         th2, th2 < 0.1, unit="rad",
+                         note="Period not printed: 20 s (10 s per level)."))
+    u_peaks = {c: float(np.max(np.abs(runs[(c, "dist045")].u_cmd[:, 0]))) for c in ("tracking", "lqri")}
+    peak = max(u_peaks.values())
+    out.append(compare(
+        "6.1-tau-max", SOURCE, "largest controller torque with a 0.45 N·m disturbance (4–4.2 s)",
+        "section 6.1", "0.74", peak, unit="N·m",
+        note="Peak |u| of the controller output, step 0 → π/3, nonlinear Table 2 model: "
+             + ", ".join(f"{k} {v:.3f}" for k, v in u_peaks.items()) + " N·m."))
+    return out
+
+
+def figures() -> dict[str, Any]:
+    """Figures 31–37: models compared (NRMSE runs), and tracking vs LQR-I for step, square, sine,
+    ramp and the 0.3 N·m disturbance."""
+    runs = _runs()
+    figs: dict[str, Any] = {}
+    for ctrl, title in (("tracking", "tracking controller (Fig. 31)"), ("lqri", "LQR-I (Fig. 32)")):
+        fig, ax = png_figure((6.4, 3.4))
+        a = ax[0, 0]
+        t, _, ref = runs[(ctrl, "lin-f")]
+        a.plot(t, ref, "k--", lw=0.8, label="reference")
+        for key, name in MODEL_NAMES.items():
+            tt, y, _ = runs[(ctrl, key)]
+            a.plot(tt, y, lw=0.9, label=name)
+        a.set_xlabel("t [s]")
+        a.set_ylabel("θ1 [rad]")
+        a.legend(fontsize="x-small")
+        fig.suptitle(f"Furuta, {title}: linear vs nonlinear models", fontsize="medium")
+        figs[f"furuta-models-{ctrl}"] = fig
+    for case, title in (("step", "step 0 → π/3 (Fig. 36)"), ("square", "square wave (Fig. 33)"),
+                        ("sine", "sine, 1 rad (Fig. 34)"), ("ramp", "ramp, 1 rad/s (Fig. 35)"),
+                        ("dist", "step with 0.3 N·m from 4 to 4.2 s (Fig. 37)")):
+        fig, ax = png_figure((6.4, 4.6), 3, 1, sharex=True)
+        for ctrl, label in (("tracking", "tracking"), ("lqri", "LQR-I")):
+            tr = runs[(ctrl, case)]
+            if ctrl == "tracking":
+                ax[0, 0].plot(tr.t, tr.r[:, 0], "k--", lw=0.8, label="reference")
+            ax[0, 0].plot(tr.t, tr["theta1"], label=label)
+            ax[1, 0].plot(tr.t, tr["theta2"], label=label)
+            ax[2, 0].plot(tr.t, tr.u_cmd[:, 0], label=label)
+        ax[0, 0].set_ylabel("θ1 [rad]")
+        ax[1, 0].set_ylabel("θ2 [rad]")
+        ax[2, 0].set_ylabel("τ1 [N·m]")
+        ax[2, 0].set_xlabel("t [s]")
+        ax[0, 0].legend(fontsize="x-small")
+        fig.suptitle(f"Furuta, nonlinear Table 2 model: {title}", fontsize="medium")
+        figs[f"furuta-{case}"] = fig
+    return figs
