@@ -90,3 +90,6 @@ def test_tour_runs():
     r = pendulab("tour")
     assert r.returncode == 0, r.stderr
     assert "ip02-sip" in r.stdout and "27.82" in r.stdout
+    for step in ("design pv", "design lqr", "simulate", "reproduce ball-balancer"):
+        assert f"$ pendulab {step}" in r.stdout, step
+    assert "274.7" in r.stdout  # the PV gain of thesis ch. 5

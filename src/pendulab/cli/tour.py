@@ -1,35 +1,80 @@
-"""``pendulab tour``: a short guided walk through what pendulab does, in the terminal."""
+"""``pendulab tour``: a short guided walk through pendulab in the terminal.
+
+Each step runs the real command (the same code as typing it) and says what to look at.
+"""
 
 from __future__ import annotations
 
 import argparse
-
-from . import plants as plants_cmd
+from pathlib import Path
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "tour",
         help="a guided walk through pendulab in the terminal",
-        description="Print the plant library and the thesis's inverted pendulum, step by step.",
-        epilog="example:\n  pendulab tour",
+        description="Plants → design → simulate → reproduce, step by step, with the real commands.",
+        epilog="example:\n  pendulab tour\n  pendulab tour --out tour-output",
         formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--out", metavar="DIR", default=None,
+        help="folder for the tour's files (plot, samples); default: no files are written",
     )
     p.set_defaults(run=run)
 
 
-def _heading(text: str) -> None:
-    print("\n" + text + "\n" + "─" * len(text))
+def _heading(step: int, text: str, command: str) -> None:
+    title = f"{step}. {text}"
+    print("\n" + title + "\n" + "─" * len(title))
+    print(f"$ {command}\n")
+
+
+def _examples() -> Path:
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        candidate = parent / "examples"
+        if (candidate / "thesis_sip_lqr.toml").exists():
+            return candidate
+    raise FileNotFoundError("examples/thesis_sip_lqr.toml")
 
 
 def run(args: argparse.Namespace) -> int:
-    _heading("1. The plant library (pendulab plants)")
-    plants_cmd.run_list(argparse.Namespace(json=False))
-    _heading("2. The IP02 inverted pendulum of the thesis, ch. 11 (pendulab plants show ip02-sip)")
-    plants_cmd.run_show(argparse.Namespace(name="ip02-sip", preset=None, set=None, json=False))
+    from . import main
+
+    _heading(1, "The plant library", "pendulab plants")
+    main(["plants"])
+    _heading(2, "The thesis's inverted pendulum, derived from its Lagrangian",
+             "pendulab plants show ip02-sip")
+    main(["plants", "show", "ip02-sip"])
+    print("\nCompare with the thesis's eq. 11.34–11.35 (A(4,4) is misprinted there as −0.0891).")
+    _heading(3, "Design from specifications: PV for the cart position (thesis ch. 5)",
+             "pendulab design pv --plant ip02-cart --po 10 --tp 0.15")
+    main(["design", "pv", "--plant", "ip02-cart", "--po", "10", "--tp", "0.15"])
+    _heading(4, "LQR for the inverted pendulum (thesis eq. 11.38–11.39)",
+             "pendulab design lqr --plant ip02-sip --q 0.4,4.5,0,0 --r 0.0002")
+    main(["design", "lqr", "--plant", "ip02-sip", "--q", "0.4,4.5,0,0", "--r", "0.0002"])
+    try:
+        scenario = str(_examples() / "thesis_sip_lqr.toml")
+    except FileNotFoundError:
+        print("\n(the examples/ folder is not next to this installation: steps 5–6 skipped)")
+        return 0
+    sim = ["simulate", scenario]
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        sim += ["--plot", str(out / "sip_lqr.png"), "--out", str(out / "sip_lqr.csv")]
+    _heading(5, "Simulate the nonlinear plant with the designed controller", "pendulab " + " ".join(sim))
+    main(sim)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        report = str(Path(args.out or tmp) / "ball-balancer-report.html")
+        _heading(6, "Reproduce the ball balancer paper's numbers",
+                 f"pendulab reproduce ball-balancer --out {report}")
+        main(["reproduce", "ball-balancer", "--out", report])
     print(
-        "\nThe matrices above are derived from the Lagrangian (sympy.physics.mechanics), not "
-        "typed in;\ncompare them with the thesis's eq. 11.34–11.35 (A(4,4) is misprinted there "
-        "as −0.0891)."
+        "\nNext: 'pendulab reproduce --out report.html' builds the whole reproduction report;"
+        "\n'pendulab sweep SCENARIO.toml --samples 200 --vary Mp=±10%' runs a Monte Carlo study."
     )
     return 0
