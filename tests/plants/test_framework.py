@@ -236,3 +236,26 @@ def test_geometry_has_finite_points(plant):
 
 def test_all_plants_are_lagrangian():
     assert all(issubclass(cls, LagrangianPlant) for cls in PLANTS.values())
+
+
+def test_a_plant_defined_in_a_repl_compiles(tmp_path):
+    """A plant class whose module has no source file (REPL, python -c) is keyed on its model."""
+    import subprocess
+    import sys
+
+    code = (
+        "from pendulab.plants.double_pendulum_cart import DoublePendulumCart\n"
+        "class Mine(DoublePendulumCart):\n"
+        "    name = 'mine'\n"
+        "print(round(Mine().linearize().A[4, 1], 6))\n"
+    )
+    env = {**__import__("os").environ, "PENDULAB_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout) == pytest.approx(78.48)
+
+
+def test_parameter_descriptions_carry_their_source():
+    rows = {r["name"]: r for r in get_plant("ip02-sip").Params.describe()}
+    assert "Quanser" in rows["Rm"]["source"]

@@ -279,7 +279,13 @@ class LagrangianPlant(Plant):
         if cls not in LagrangianPlant._generated:
             from ..mechanics import codegen
 
-            module_src = inspect.getsource(sys.modules[cls.__module__])
+            try:
+                module_src = inspect.getsource(sys.modules[cls.__module__])
+            except (TypeError, OSError):
+                # a plant defined in a REPL or notebook: key on the model itself
+                import sympy as sp
+
+                module_src = sp.srepr(cls.system())
             from ..mechanics import system as system_mod
 
             key = codegen.source_key(

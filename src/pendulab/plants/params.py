@@ -130,6 +130,7 @@ class Parameters:
                     "low": md.get("low"),
                     "high": md.get("high"),
                     "low_inclusive": md.get("low_inclusive"),
+                    "source": md.get("source", ""),
                 }
             )
         return out
