@@ -1,0 +1,515 @@
+"""The run store: every run recorded at full rate into SQLite, written as it happens.
+
+One SQLite file (stdlib ``sqlite3``, WAL journal) holds:
+
+``runs``
+    one row per run: plant, preset, parameters, controller, scenario (JSON), column layout,
+    status and stop reason, start and end times;
+``chunks``
+    the samples, in chunks of consecutive rows (float64, little-endian, zlib level 1);
+``events``
+    limit crossings, supervisor trips and other marks, with their time;
+``actions``
+    the user's live actions (gain change, reference, poke …) with the step they took effect at,
+    so that a run can be replayed offline bit for bit.
+
+A :class:`RunWriter` commits buffered samples at least every ``flush_interval`` seconds of wall
+time (default 0.25 s) and whenever a second of simulated time has accumulated, so a process killed
+at any moment leaves a readable store missing at most the last second. Many writers (concurrent
+lab sessions) may share one file: SQLite serializes their short transactions.
+
+The default file is ``runs.sqlite`` in the per-user data folder (``platformdirs``), or
+``$PENDULAB_DATA_DIR``; pass a path to keep it elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+import threading
+import time
+import zlib
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import LabError, UnknownNameError
+from ..sim.events import Event
+from ..sim.trajectory import Trajectory
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    id          INTEGER PRIMARY KEY AUTOINCREMENT,
+    name        TEXT NOT NULL,
+    plant       TEXT NOT NULL,
+    preset      TEXT,
+    parameters  TEXT NOT NULL,
+    controller  TEXT NOT NULL,
+    scenario    TEXT NOT NULL,
+    layout      TEXT NOT NULL,
+    metadata    TEXT NOT NULL,
+    dt          REAL NOT NULL,
+    status      TEXT NOT NULL,
+    reason      TEXT,
+    started     REAL NOT NULL,
+    ended       REAL,
+    n_rows      INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE IF NOT EXISTS chunks (
+    run_id  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+    seq     INTEGER NOT NULL,
+    t0      REAL NOT NULL,
+    n_rows  INTEGER NOT NULL,
+    data    BLOB NOT NULL,
+    PRIMARY KEY (run_id, seq)
+);
+CREATE TABLE IF NOT EXISTS events (
+    run_id  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+    t       REAL NOT NULL,
+    kind    TEXT NOT NULL,
+    state   TEXT NOT NULL,
+    value   REAL,
+    reason  TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS actions (
+    run_id  INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+    seq     INTEGER NOT NULL,
+    step    INTEGER NOT NULL,
+    t       REAL NOT NULL,
+    name    TEXT NOT NULL,
+    payload TEXT NOT NULL,
+    PRIMARY KEY (run_id, seq)
+);
+"""
+
+#: the blocks of a sample row, in order, and the Trajectory attribute each fills
+BLOCKS = ("t", "x", "u_cmd", "u", "y", "r", "xc")
+
+
+def default_path() -> Path:
+    """``$PENDULAB_DATA_DIR/runs.sqlite`` or the per-user data folder's ``runs.sqlite``."""
+    env = os.environ.get("PENDULAB_DATA_DIR")
+    if env:
+        return Path(env) / "runs.sqlite"
+    import platformdirs
+
+    return Path(platformdirs.user_data_dir("pendulab")) / "runs.sqlite"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Widths of the sample blocks and the signal names (stored with each run)."""
+
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    input_names: tuple[str, ...]
+    n_r: int
+    n_xc: int
+
+    @property
+    def widths(self) -> dict[str, int]:
+        nx, nu = len(self.state_names), len(self.input_names)
+        return {"t": 1, "x": nx, "u_cmd": nu, "u": nu, "y": nx, "r": self.n_r, "xc": self.n_xc}
+
+    @property
+    def n_cols(self) -> int:
+        return sum(self.widths.values())
+
+    def to_json(self) -> str:
+        return json.dumps(
+            {
+                "state_names": self.state_names,
+                "state_units": self.state_units,
+                "input_names": self.input_names,
+                "n_r": self.n_r,
+                "n_xc": self.n_xc,
+            }
+        )
+
+    @classmethod
+    def from_json(cls, text: str) -> Layout:
+        d = json.loads(text)
+        return cls(
+            tuple(d["state_names"]), tuple(d["state_units"]), tuple(d["input_names"]),
+            int(d["n_r"]), int(d["n_xc"]),
+        )
+
+    @classmethod
+    def of(cls, traj: Trajectory) -> Layout:
+        return cls(
+            tuple(traj.state_names), tuple(traj.state_units), tuple(traj.input_names),
+            int(traj.r.shape[1]), int(traj.xc.shape[1]),
+        )
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """One row of :meth:`RunStore.runs`."""
+
+    id: int
+    name: str
+    plant: str
+    preset: str | None
+    status: str
+    reason: str | None
+    started: float
+    ended: float | None
+    n_rows: int
+    dt: float
+
+    @property
+    def duration(self) -> float:
+        """Simulated time recorded (s)."""
+        return max(self.n_rows - 1, 0) * self.dt
+
+
+def _dumps(obj: Any) -> str:
+    return json.dumps(obj, default=_json_default, sort_keys=True)
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if hasattr(obj, "__dict__"):
+        return {k: v for k, v in vars(obj).items() if not k.startswith("_")}
+    return str(obj)
+
+
+class RunStore:
+    """A SQLite file of runs. Thread-safe; open as many as you like on the same file."""
+
+    def __init__(self, path: str | Path | None = None) -> None:
+        self.path = Path(path) if path is not None else default_path()
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._conn = self._connect()
+        except (OSError, sqlite3.Error) as exc:
+            raise LabError(f"cannot open the run store at {str(self.path)!r}: {exc}") from None
+        self._lock = threading.RLock()
+
+    def _connect(self) -> sqlite3.Connection:
+        conn = sqlite3.connect(self.path, timeout=30.0, check_same_thread=False,
+                               isolation_level=None)
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=NORMAL")
+        conn.execute("PRAGMA foreign_keys=ON")
+        conn.executescript(_SCHEMA)
+        return conn
+
+    def close(self) -> None:
+        with self._lock:
+            self._conn.close()
+
+    def __enter__(self) -> RunStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextmanager
+    def _tx(self) -> Iterator[sqlite3.Connection]:
+        with self._lock:
+            self._conn.execute("BEGIN IMMEDIATE")
+            try:
+                yield self._conn
+            except BaseException:
+                self._conn.execute("ROLLBACK")
+                raise
+            self._conn.execute("COMMIT")
+
+    # -- writing ---------------------------------------------------------------------------------
+    def create(
+        self,
+        *,
+        plant: str,
+        layout: Layout,
+        dt: float,
+        preset: str | None = None,
+        parameters: Mapping[str, float] | None = None,
+        controller: Any = None,
+        scenario: Any = None,
+        metadata: Mapping[str, Any] | None = None,
+        name: str = "",
+        flush_interval: float = 0.25,
+    ) -> RunWriter:
+        """Start recording a run; returns its writer."""
+        with self._tx() as c:
+            cur = c.execute(
+                "INSERT INTO runs (name, plant, preset, parameters, controller, scenario, layout,"
+                " metadata, dt, status, started) VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                (
+                    name or plant, plant, preset, _dumps(dict(parameters or {})),
+                    _dumps(controller), _dumps(scenario), layout.to_json(),
+                    _dumps(dict(metadata or {})), float(dt), "running", time.time(),
+                ),
+            )
+            run_id = int(cur.lastrowid or 0)
+        return RunWriter(self, run_id, layout, float(dt), flush_interval)
+
+    def save(self, traj: Trajectory, *, plant: str, dt: float, **kw: Any) -> int:
+        """Record a finished trajectory in one go; returns the run id."""
+        w = self.create(plant=plant, layout=Layout.of(traj), dt=dt,
+                        metadata=traj.metadata, **kw)
+        w.append_trajectory(traj)
+        for ev in traj.events:
+            w.event(ev)
+        w.close(traj.status)
+        return w.run_id
+
+    # -- reading ---------------------------------------------------------------------------------
+    def _row(self, run_id: int) -> sqlite3.Row:
+        with self._lock:
+            self._conn.row_factory = sqlite3.Row
+            row = self._conn.execute("SELECT * FROM runs WHERE id = ?", (int(run_id),)).fetchone()
+            self._conn.row_factory = None
+        if row is None:
+            ids = [r.id for r in self.runs()]
+            raise UnknownNameError(f"no run with id {run_id!r} in {str(self.path)!r}; runs: {ids}")
+        return row
+
+    def runs(self) -> list[RunInfo]:
+        """All runs, oldest first (``n_rows`` counts the rows committed so far)."""
+        with self._lock:
+            rows = self._conn.execute(
+                "SELECT r.id, r.name, r.plant, r.preset, r.status, r.reason, r.started, r.ended,"
+                " COALESCE((SELECT SUM(n_rows) FROM chunks WHERE run_id = r.id), 0), r.dt"
+                " FROM runs r ORDER BY r.id"
+            ).fetchall()
+        return [RunInfo(*row) for row in rows]
+
+    def info(self, run_id: int) -> dict[str, Any]:
+        """Everything recorded about a run except its samples."""
+        row = self._row(run_id)
+        out = dict(row)
+        for key in ("parameters", "controller", "scenario", "layout", "metadata"):
+            out[key] = json.loads(out[key])
+        return out
+
+    def actions(self, run_id: int) -> list[dict[str, Any]]:
+        self._row(run_id)
+        with self._lock:
+            rows = self._conn.execute(
+                "SELECT step, t, name, payload FROM actions WHERE run_id = ? ORDER BY seq",
+                (int(run_id),),
+            ).fetchall()
+        return [{"step": s, "t": t, "name": n, "payload": json.loads(p)} for s, t, n, p in rows]
+
+    def load(self, run_id: int) -> Trajectory:
+        """The run's samples and events as a :class:`~pendulab.sim.trajectory.Trajectory`."""
+        row = self._row(run_id)
+        layout = Layout.from_json(row["layout"])
+        with self._lock:
+            chunks = self._conn.execute(
+                "SELECT n_rows, data FROM chunks WHERE run_id = ? ORDER BY seq", (int(run_id),)
+            ).fetchall()
+            evs = self._conn.execute(
+                "SELECT t, kind, state, value, reason FROM events WHERE run_id = ? ORDER BY rowid",
+                (int(run_id),),
+            ).fetchall()
+        blocks = [
+            np.frombuffer(zlib.decompress(data), dtype="<f8").reshape(n, layout.n_cols)
+            for n, data in chunks
+        ]
+        data = np.concatenate(blocks) if blocks else np.empty((0, layout.n_cols))
+        parts: dict[str, np.ndarray] = {}
+        col = 0
+        for name, width in layout.widths.items():
+            parts[name] = data[:, col:col + width].astype(np.float64)
+            col += width
+        meta = json.loads(row["metadata"])
+        meta.update(run_id=int(run_id), plant=row["plant"], preset=row["preset"])
+        return Trajectory(
+            t=parts["t"][:, 0].copy(), x=parts["x"], u_cmd=parts["u_cmd"], u=parts["u"],
+            y=parts["y"], r=parts["r"], xc=parts["xc"],
+            events=[Event(float(t), k, s, float("nan") if v is None else float(v), r)
+                    for t, k, s, v, r in evs],
+            status=row["status"] if row["reason"] is None else f"{row['status']}: {row['reason']}",
+            state_names=layout.state_names, state_units=layout.state_units,
+            input_names=layout.input_names, metadata=meta,
+        )
+
+    def delete(self, run_id: int) -> None:
+        self._row(run_id)
+        with self._tx() as c:
+            for table in ("chunks", "events", "actions"):
+                c.execute(f"DELETE FROM {table} WHERE run_id = ?", (int(run_id),))
+            c.execute("DELETE FROM runs WHERE id = ?", (int(run_id),))
+
+    def export(self, run_id: int, path: str | Path) -> Path:
+        """Write a run to ``.csv``, ``.mat`` or ``.parquet`` (chosen by the suffix)."""
+        p = Path(path)
+        writers = {".csv": "to_csv", ".mat": "to_mat", ".parquet": "to_parquet"}
+        if p.suffix not in writers:
+            raise LabError(f"export path {str(p)!r}: suffix must be one of {', '.join(writers)}")
+        traj = self.load(run_id)
+        try:
+            return getattr(traj, writers[p.suffix])(p)  # type: ignore[no-any-return]
+        except OSError as exc:
+            raise LabError(f"cannot write {str(p)!r}: {exc}") from None
+
+    def compare(self, a: int, b: int) -> dict[str, Any]:
+        """Metrics of two runs side by side, and their largest difference on a common grid."""
+        ta, tb = self.load(a), self.load(b)
+        if ta.state_names != tb.state_names:
+            raise LabError(
+                f"runs {a} and {b} have different states: {ta.state_names} vs {tb.state_names}"
+            )
+        rows = []
+        for name in (*ta.state_names, *ta.input_names):
+            ma, mb = _signal_metrics(ta.t, ta[name]), _signal_metrics(tb.t, tb[name])
+            t0, t1 = max(ta.t[0], tb.t[0]), min(ta.t[-1], tb.t[-1])
+            diff = float("nan")
+            if len(ta) and len(tb) and t1 > t0:
+                grid = ta.t[(ta.t >= t0) & (ta.t <= t1)]
+                diff = float(np.max(np.abs(np.interp(grid, ta.t, ta[name])
+                                           - np.interp(grid, tb.t, tb[name]))))
+            rows.append({"signal": name, "a": ma, "b": mb, "max_abs_difference": diff})
+        return {"a": a, "b": b, "duration": [_dur(ta), _dur(tb)], "signals": rows,
+                "events": [[str(e) for e in ta.events], [str(e) for e in tb.events]]}
+
+
+def _dur(traj: Trajectory) -> float:
+    return float(traj.t[-1] - traj.t[0]) if len(traj) else 0.0
+
+
+def _signal_metrics(t: np.ndarray, y: np.ndarray) -> dict[str, float]:
+    if y.size == 0:
+        return {"final": float("nan"), "max_abs": float("nan"), "rms": float("nan")}
+    return {
+        "final": float(y[-1]),
+        "max_abs": float(np.max(np.abs(y))),
+        "rms": float(np.sqrt(np.mean(y**2))),
+    }
+
+
+class RunWriter:
+    """Appends one run's samples, events and actions; see :class:`RunStore`."""
+
+    def __init__(self, store: RunStore, run_id: int, layout: Layout, dt: float,
+                 flush_interval: float) -> None:
+        if not flush_interval > 0:
+            raise LabError(f"flush_interval = {flush_interval!r} s must be > 0")
+        self.store, self.run_id, self.layout, self.dt = store, run_id, layout, dt
+        self.flush_interval = float(flush_interval)
+        self._buf: list[np.ndarray] = []
+        self._buf_rows = 0
+        self._seq = 0
+        self._action_seq = 0
+        self._last_flush = time.monotonic()
+        self._pending_events: list[Event] = []
+        self._pending_actions: list[tuple[int, float, str, str]] = []
+        self.closed = False
+        self._lock = threading.Lock()
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise LabError(f"run {self.run_id} is closed; start a new run to record more")
+
+    def append(self, rows: np.ndarray) -> None:
+        """Append sample rows laid out as :data:`BLOCKS` (shape (n, layout.n_cols))."""
+        rows = np.asarray(rows, dtype=np.float64)
+        if rows.ndim != 2 or rows.shape[1] != self.layout.n_cols:
+            raise LabError(
+                f"rows of run {self.run_id} must have shape (n, {self.layout.n_cols}), "
+                f"got {rows.shape}"
+            )
+        with self._lock:
+            self._check_open()
+            if rows.shape[0]:
+                self._buf.append(rows.copy())
+                self._buf_rows += rows.shape[0]
+            due = (time.monotonic() - self._last_flush >= self.flush_interval
+                   or self._buf_rows * self.dt >= 1.0)
+        if due:
+            self.flush()
+
+    def append_blocks(self, **blocks: np.ndarray) -> None:
+        """Append rows given as the blocks t, x, u_cmd, u, y, r, xc (each (n, width))."""
+        missing = [b for b in BLOCKS if b not in blocks]
+        if missing:
+            raise LabError(f"append_blocks needs {', '.join(missing)}")
+        n = np.asarray(blocks["t"]).shape[0]
+        cols = [np.asarray(blocks[b], dtype=np.float64).reshape(n, -1) for b in BLOCKS]
+        self.append(np.hstack(cols) if n else np.empty((0, self.layout.n_cols)))
+
+    def append_trajectory(self, traj: Trajectory, start: int = 0) -> int:
+        """Append rows ``start:`` of a trajectory; returns the new row count consumed."""
+        self.append_blocks(t=traj.t[start:, None], x=traj.x[start:], u_cmd=traj.u_cmd[start:],
+                           u=traj.u[start:], y=traj.y[start:], r=traj.r[start:],
+                           xc=traj.xc[start:])
+        return len(traj)
+
+    def event(self, ev: Event) -> None:
+        with self._lock:
+            self._check_open()
+            self._pending_events.append(ev)
+        self.flush()
+
+    def action(self, step: int, t: float, name: str, payload: Mapping[str, Any]) -> None:
+        """Record a live action that took effect at simulation step ``step``."""
+        with self._lock:
+            self._check_open()
+            self._pending_actions.append((int(step), float(t), name, _dumps(dict(payload))))
+        self.flush()
+
+    def flush(self) -> None:
+        """Commit what is buffered (one transaction)."""
+        with self._lock:
+            buf, self._buf, n = self._buf, [], self._buf_rows
+            self._buf_rows = 0
+            evs, self._pending_events = self._pending_events, []
+            acts, self._pending_actions = self._pending_actions, []
+            seq = self._seq
+            self._seq += 1 if buf else 0
+            a0 = self._action_seq
+            self._action_seq += len(acts)
+            self._last_flush = time.monotonic()
+        if not (buf or evs or acts):
+            return
+        with self.store._tx() as c:
+            if buf:
+                data = np.concatenate(buf).astype("<f8")
+                c.execute(
+                    "INSERT INTO chunks (run_id, seq, t0, n_rows, data) VALUES (?,?,?,?,?)",
+                    (self.run_id, seq, float(data[0, 0]), n, zlib.compress(data.tobytes(), 1)),
+                )
+                c.execute("UPDATE runs SET n_rows = n_rows + ? WHERE id = ?", (n, self.run_id))
+            for ev in evs:
+                c.execute(
+                    "INSERT INTO events (run_id, t, kind, state, value, reason) VALUES (?,?,?,?,?,?)",
+                    (self.run_id, ev.t, ev.kind, ev.state, ev.value, ev.reason),
+                )
+            for i, (step, t, name, payload) in enumerate(acts):
+                c.execute(
+                    "INSERT INTO actions (run_id, seq, step, t, name, payload) VALUES (?,?,?,?,?,?)",
+                    (self.run_id, a0 + i, step, t, name, payload),
+                )
+
+    def close(self, status: str = "finished", reason: str | None = None) -> None:
+        """Flush and mark the run ended (idempotent)."""
+        if self.closed:
+            return
+        self.flush()
+        with self._lock:
+            self.closed = True
+        with self.store._tx() as c:
+            c.execute("UPDATE runs SET status = ?, reason = ?, ended = ? WHERE id = ?",
+                      (status, reason, time.time(), self.run_id))
+
+
+def rows_of(traj: Trajectory, start: int = 0, stop: int | None = None) -> np.ndarray:
+    """Rows ``start:stop`` of a trajectory laid out as :data:`BLOCKS`."""
+    sl = slice(start, stop)
+    return np.hstack([traj.t[sl, None], traj.x[sl], traj.u_cmd[sl], traj.u[sl], traj.y[sl],
+                      traj.r[sl], traj.xc[sl]])
+
+
+__all__: Sequence[str] = ["BLOCKS", "Layout", "RunInfo", "RunStore", "RunWriter", "default_path",
+                          "rows_of"]
