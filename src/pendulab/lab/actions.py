@@ -1,0 +1,735 @@
+"""The live actions of a lab session — typed, validated, recorded — and their offline replay.
+
+Every change a student makes while the plant runs is one of the actions below.  An action is a small
+frozen object validated when it is built (names, types, finite values, ranges); :meth:`Action.resolve`
+checks it against the running lab (the controller's gains, the plant's parameters and coordinates,
+the reference channels) and computes what can be computed in advance — a re-design runs there, in the
+caller's thread, never in the simulation thread.  Bad input raises :class:`~pendulab.errors.LabError`
+to the caller and the session is untouched.
+
+The session applies a resolved action between chunks at a well-defined step: the next controller
+sample instant (k a multiple of T/dt; the current step for a continuous law).  :meth:`Action.apply`
+returns the payload *as applied* (with every time it resolved, e.g. the start of a pulse), and the
+session records ``(step, t, name, payload)`` in the run store.  :func:`replay` runs the same scenario
+offline, applying the recorded actions at the recorded steps; the test suite checks the samples are
+identical bit for bit to those the live session recorded, at any real-time factor.
+
+==========================  ===============================================================================
+name                        effect
+==========================  ===============================================================================
+``set_gains``               the controller's ``set_gains(**gains)`` (K, or Kp/Kv, or kp/ki/kd/tau)
+``redesign``                a new controller from a design method and its specification (:data:`DESIGNS`)
+``set_reference``           reference mode and value: constant (the slider), square, sine, ramp
+``poke``                    the velocity of a coordinate jumps by delta_v (m/s or rad/s)
+``pulse``                   a force/torque pulse (N or N·m) on a coordinate for ``duration`` s
+``set_parameter``           a plant parameter takes a new value (e.g. the IP02 extra weight Mw = 0.37 kg)
+``set_nonideal``            a non-ideality of the scenario on or off (friction, noise, delay, ...)
+``set_controller_enabled``  controller on/off — off is the thesis's "free fall" (ch. 11): u = 0
+``set_supervisor_mode``     the supervisor in "trip" or "warn" mode
+==========================  ===============================================================================
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import inspect
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from pendulab.errors import LabError, PendulabError, did_you_mean
+
+if TYPE_CHECKING:
+    from pendulab.control.base import ControlLaw
+    from pendulab.lab.session import LabRun, LabScenario
+    from pendulab.lab.session import _Checks as RunContext
+    from pendulab.sim.trajectory import Trajectory
+
+
+# -- value checks --------------------------------------------------------------------------------
+def _num(value: object, what: str, *, positive: bool = False) -> float:
+    if isinstance(value, bool):
+        raise LabError(f"{what}={value!r} must be a number, not a bool")
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise LabError(f"{what}={value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise LabError(f"{what}={value!r} must be finite")
+    if positive and v <= 0.0:
+        raise LabError(f"{what}={value!r} must be > 0")
+    return v
+
+
+def _array(value: object, what: str) -> list[Any]:
+    """A finite numeric scalar/array as nested lists of floats (exact in JSON)."""
+    try:
+        a = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise LabError(f"{what}={value!r} is not numeric") from None
+    if a.size == 0:
+        raise LabError(f"{what}={value!r} is empty")
+    if not np.all(np.isfinite(a)):
+        raise LabError(f"{what}={value!r} has non-finite entries (NaN or inf are not allowed)")
+    out: list[Any] = a.tolist() if a.ndim else [float(a)]
+    return out
+
+
+def _name(value: object, what: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise LabError(f"{what}={value!r} must be a non-empty string")
+    return value
+
+
+def _flag(value: object, what: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise LabError(f"{what}={value!r} must be True or False")
+    return bool(value)
+
+
+def _wrap(exc: Exception, what: str) -> LabError:
+    return LabError(f"{what}: {exc}")
+
+
+# -- controller laws as JSON -------------------------------------------------------------------------
+#: the laws a re-design can produce, with the keyword arguments recorded for each
+_LAW_TYPES = ("StateFeedback", "PV")
+
+
+def build_law(spec: Mapping[str, Any]) -> ControlLaw:
+    """The controller law described by ``spec`` = {"type": ..., constructor keyword arguments}.
+
+    This is how a re-designed law is recorded and rebuilt for the replay: the gains are stored as
+    float lists (exact in JSON), so the live and replayed laws have the same bits.
+    """
+    from pendulab.control import PV, StateFeedback
+
+    kw = dict(spec)
+    kind = kw.pop("type", None)
+    if kind == "StateFeedback":
+        K = kw.pop("K")
+        return StateFeedback(K, **{k: v for k, v in kw.items() if v is not None or k in ("sample_time",)})
+    if kind == "PV":
+        return PV(kw.pop("Kp"), kw.pop("Kv"), **kw)
+    raise LabError(f"law type {kind!r} cannot be rebuilt; allowed: {', '.join(_LAW_TYPES)}")
+
+
+def _law_dims(law: ControlLaw, run: LabRun) -> tuple[int, int, float]:
+    R = law.realize(run.signature)
+    return R.n_r, R.n_c, R.sample_time
+
+
+# -- designs ------------------------------------------------------------------------------------------
+def _linear(run: RunContext) -> tuple[np.ndarray, np.ndarray]:
+    lin = run.plant.linearize()
+    return np.asarray(lin.A, dtype=float), np.asarray(lin.B, dtype=float)
+
+
+def _track_N(run: RunContext, K: np.ndarray, track: object) -> list[Any] | None:
+    """N = K[:, i] so that u = −K (x − r e_i): the thesis's reference on one state (ch. 10–11)."""
+    if track is None:
+        return None
+    names = run.signature.state_names
+    if not isinstance(track, str) or track not in names:
+        raise LabError(f"track={track!r} is not a state{did_you_mean(str(track), names)}")
+    i = names.index(track)
+    return np.ascontiguousarray(K[:, [i]]).tolist()
+
+
+def _timing(run: RunContext, spec: Mapping[str, Any]) -> dict[str, Any]:
+    cur = run.controller
+    T = spec.get("sample_time", cur.sample_time)
+    if T is not None:
+        T = _num(T, "sample_time", positive=True)
+    method = spec.get("discretization", cur.method)
+    return {"sample_time": T, "method": method}
+
+
+def _design_lqr(run: RunContext, spec: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    from pendulab.design.lqr import lqr
+
+    A, B = _linear(run)
+    d = lqr(A, B, spec["Q"], spec["R"])
+    K = np.asarray(d.K, dtype=float)
+    law = {"type": "StateFeedback", "K": K.tolist(), "N": _track_N(run, K, spec.get("track"))}
+    return {**law, **_timing(run, spec)}, {"poles": [[p.real, p.imag] for p in np.asarray(d.poles)]}
+
+
+def _design_lqr_integral(run: RunContext, spec: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    from pendulab.design.lqr import lqr_integral
+
+    A, B = _linear(run)
+    names = run.signature.state_names
+    tracked = spec["track"]
+    tracked = [tracked] if isinstance(tracked, str) else list(tracked)
+    E = np.zeros((len(tracked), len(names)))
+    for j, s in enumerate(tracked):
+        if s not in names:
+            raise LabError(f"track={s!r} is not a state{did_you_mean(str(s), names)}")
+        E[j, names.index(s)] = 1.0
+    d = lqr_integral(A, B, E, spec["Q"], spec["R"])
+    law = {
+        "type": "StateFeedback",
+        "K": np.asarray(d.K1).tolist(),
+        "K_i": np.asarray(d.K2).tolist(),
+        "E": E.tolist(),
+    }
+    return {**law, **_timing(run, spec)}, {"poles": [[p.real, p.imag] for p in np.asarray(d.poles)]}
+
+
+def _poles_arg(value: object) -> np.ndarray:
+    """Poles given as numbers, complex numbers or [re, im] pairs."""
+    if not isinstance(value, (list, tuple, np.ndarray)) or len(value) == 0:
+        raise LabError(f"poles={value!r} must be a non-empty list (complex numbers or [re, im] pairs)")
+    out = []
+    for p in value:
+        if isinstance(p, (list, tuple)) and len(p) == 2:
+            c = complex(_num(p[0], "pole real part"), _num(p[1], "pole imaginary part"))
+        elif isinstance(p, (complex, np.complexfloating)):
+            c = complex(p)
+            if not (math.isfinite(c.real) and math.isfinite(c.imag)):
+                raise LabError(f"pole {p!r} must be finite")
+        else:
+            c = complex(_num(p, "pole"))
+        out.append(c)
+    return np.array(out)
+
+
+def _design_place(run: RunContext, spec: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    from pendulab.design.placement import place_poles
+
+    A, B = _linear(run)
+    K, info = place_poles(A=A, B=B, poles=_poles_arg(spec["poles"]))
+    K = np.asarray(K, dtype=float)
+    law = {"type": "StateFeedback", "K": K.tolist(), "N": _track_N(run, K, spec.get("track"))}
+    return {**law, **_timing(run, spec)}, {"pole_error": float(info["pole_error"])}
+
+
+def _design_decay_rate(run: RunContext, spec: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    from pendulab.design.lmi import decay_rate_lmi
+
+    A, B = _linear(run)
+    d = decay_rate_lmi(A, B, _num(spec["rho"], "rho"))
+    K = np.asarray(d.K, dtype=float)
+    law = {"type": "StateFeedback", "K": K.tolist(), "N": _track_N(run, K, spec.get("track"))}
+    return {**law, **_timing(run, spec)}, {"poles": [[p.real, p.imag] for p in np.asarray(d.poles)]}
+
+
+def _design_pv(run: RunContext, spec: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    from pendulab.design.pid import pv_design
+
+    if not hasattr(run.plant, "position_tf"):
+        raise LabError(
+            f"pv design needs the IP02 cart's position transfer function; {run.plant.name} has none"
+        )
+    d = pv_design(
+        plant=run.plant.position_tf(),
+        overshoot_pct=_num(spec["overshoot_pct"], "overshoot_pct"),
+        peak_time=_num(spec["peak_time"], "peak_time"),
+    )
+    law = {"type": "PV", "Kp": float(d.gains["Kp"]), "Kv": float(d.gains["Kv"])}
+    return {**law, **_timing(run, spec)}, {"met": bool(d.met)}
+
+
+@dataclass(frozen=True)
+class DesignMethod:
+    """A design family usable live: the function, its required and optional specification keys."""
+
+    fn: Callable[[RunContext, Mapping[str, Any]], tuple[dict[str, Any], dict[str, Any]]]
+    required: tuple[str, ...]
+    optional: tuple[str, ...]
+    doc: str
+
+
+#: optional in every design: the law's sample time (s; default the running law's) and its
+#: discretization ("zoh", "tustin", "euler")
+_TIMING = ("sample_time", "discretization")
+
+#: design methods for ``redesign``; the plant is linearized at its operating point with the
+#: parameters in effect at that moment (so a design after ``set_parameter`` sees the new plant)
+DESIGNS: dict[str, DesignMethod] = {
+    "lqr": DesignMethod(
+        _design_lqr, ("Q", "R"), ("track", *_TIMING), "LQR (thesis 11.38–11.39), u = −K x [+ K_i r]"
+    ),
+    "lqr_integral": DesignMethod(
+        _design_lqr_integral, ("Q", "R", "track"), _TIMING, "LQR with integral action (dissertation 3.4.1)"
+    ),
+    "place": DesignMethod(_design_place, ("poles",), ("track", *_TIMING), "pole placement (thesis ch. 10)"),
+    "decay_rate_lmi": DesignMethod(
+        _design_decay_rate, ("rho",), ("track", *_TIMING), "decay-rate LMI (paper 001, Theorem 2)"
+    ),
+    "pv": DesignMethod(
+        _design_pv, ("overshoot_pct", "peak_time"), _TIMING, "PV from PO and tp (thesis ch. 5)"
+    ),
+}
+
+
+def _plain(value: Any) -> Any:
+    """JSON-plain copy (tuples → lists, numpy → Python) so payloads compare equal after a store trip."""
+    return json.loads(json.dumps(value, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
+
+
+# -- the actions ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Action:
+    """Base class of the live actions (see the module table)."""
+
+    name: ClassVar[str] = ""
+
+    def resolve(self, run: RunContext) -> Action:
+        """Check against the running lab and pre-compute; returns the action to queue."""
+        return self
+
+    def apply(self, run: LabRun) -> dict[str, Any]:  # pragma: no cover - abstract
+        """Apply at the current step of ``run``; returns the payload as applied (recorded)."""
+        raise NotImplementedError
+
+    def payload(self) -> dict[str, Any]:
+        out = {}
+        for f in dataclasses.fields(self):
+            out[f.name] = getattr(self, f.name)
+        return dict(_plain(out))
+
+
+@dataclass(frozen=True)
+class SetGains(Action):
+    """``set_gains(**gains)`` on the running controller (StateFeedback K/N/K_i/E, PV Kp/Kv, PID
+    kp/ki/kd/tau).  The controller's state size and reference channels must stay the same."""
+
+    name: ClassVar[str] = "set_gains"
+    gains: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gains, Mapping) or not self.gains:
+            raise LabError(f"set_gains needs at least one gain, e.g. K=[[...]] or Kp=...; got {self.gains!r}")
+        clean = {}
+        for k, v in self.gains.items():
+            key = _name(k, "gain name")
+            arr = _array(v, key)
+            clean[key] = arr[0] if np.ndim(v) == 0 else arr
+        object.__setattr__(self, "gains", clean)
+
+    def _prepared(self, run: RunContext) -> ControlLaw:
+        law = run.controller
+        setter = getattr(law, "set_gains", None)
+        if setter is None:
+            raise LabError(f"the running controller {law!r} has no gains to set")
+        allowed = [p for p in inspect.signature(setter).parameters if p != "self"]
+        for k in self.gains:
+            if k not in allowed:
+                raise LabError(f"{type(law).__name__} has no gain {k!r}{did_you_mean(k, allowed)}")
+        new: Any = copy.deepcopy(law)
+        try:
+            new.set_gains(**self.gains)
+        except PendulabError as exc:
+            raise _wrap(exc, f"set_gains({', '.join(self.gains)})") from None
+        run.check_law(new)
+        return new
+
+    def resolve(self, run: RunContext) -> Action:
+        self._prepared(run)
+        return self
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        run.replace_controller(self._prepared(run))
+        return self.payload()
+
+
+@dataclass(frozen=True)
+class Redesign(Action):
+    """A new controller from a design method of :data:`DESIGNS` and its specification.
+
+    ``law`` is filled by :meth:`resolve` (the design runs there) and recorded, so the replay rebuilds
+    the very same gains without re-solving.
+    """
+
+    name: ClassVar[str] = "redesign"
+    method: str = ""
+    spec: Mapping[str, Any] = field(default_factory=dict)
+    law: Mapping[str, Any] | None = None
+    summary: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.method not in DESIGNS:
+            raise LabError(
+                f"design method {self.method!r} is unknown{did_you_mean(str(self.method), list(DESIGNS))}"
+            )
+        if not isinstance(self.spec, Mapping):
+            raise LabError(f"redesign spec must be a mapping of specification values; got {self.spec!r}")
+        dm = DESIGNS[self.method]
+        allowed = (*dm.required, *dm.optional)
+        for k in self.spec:
+            if k not in allowed:
+                raise LabError(f"{self.method} has no specification {k!r}{did_you_mean(str(k), allowed)}")
+        missing = [k for k in dm.required if k not in self.spec]
+        if missing:
+            raise LabError(f"{self.method} needs {', '.join(missing)} ({dm.doc})")
+        for k, v in self.spec.items():
+            if k in ("Q", "R", "rho", "overshoot_pct", "peak_time", "sample_time"):
+                _array(v, k)
+        object.__setattr__(self, "spec", _plain(dict(self.spec)))
+
+    def resolve(self, run: RunContext) -> Action:
+        if self.law is not None:
+            return self
+        try:
+            law, summary = DESIGNS[self.method].fn(run, self.spec)
+        except LabError:
+            raise
+        except (PendulabError, ValueError, KeyError) as exc:
+            raise _wrap(exc, f"redesign {self.method} with {self.spec}") from None
+        new = Redesign(self.method, self.spec, _plain(law), _plain(summary))
+        run.check_law(new.build())
+        return new
+
+    def build(self) -> ControlLaw:
+        if self.law is None:
+            raise LabError("redesign: resolve() the action before applying it")
+        try:
+            return build_law(self.law)
+        except PendulabError as exc:
+            raise _wrap(exc, f"redesign {self.method}") from None
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        law = self.build()
+        run.check_law(law)
+        run.replace_controller(law)
+        return self.payload()
+
+
+#: reference modes and their parameters (required, optional with defaults)
+REFERENCE_MODES: dict[str, tuple[tuple[str, ...], dict[str, float]]] = {
+    "constant": (("value",), {}),
+    "square": (("low", "high", "period"), {"duty": 0.5}),
+    "sine": (("amplitude", "frequency"), {"offset": 0.0, "phase": 0.0}),
+    "ramp": (("slope",), {"offset": 0.0}),
+}
+
+
+@dataclass(frozen=True)
+class SetReference(Action):
+    """Reference of channel ``channel``: ``constant`` (the slider), ``square``, ``sine`` or ``ramp``.
+
+    Periodic and ramp references start at ``t0`` (s), by default the instant the action is applied.
+    Units are those of the reference channel (m for the cart position, rad for an angle).
+    """
+
+    name: ClassVar[str] = "set_reference"
+    mode: str = "constant"
+    params: Mapping[str, float] = field(default_factory=dict)
+    channel: int = 0
+    t0: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in REFERENCE_MODES:
+            raise LabError(
+                f"reference mode {self.mode!r}{did_you_mean(str(self.mode), list(REFERENCE_MODES))}"
+            )
+        req, opt = REFERENCE_MODES[self.mode]
+        allowed = (*req, *opt)
+        if not isinstance(self.params, Mapping):
+            raise LabError(f"reference params must be a mapping; got {self.params!r}")
+        for k in self.params:
+            if k not in allowed:
+                raise LabError(f"{self.mode} reference has no parameter {k!r}{did_you_mean(str(k), allowed)}")
+        missing = [k for k in req if k not in self.params]
+        if missing:
+            raise LabError(f"{self.mode} reference needs {', '.join(missing)}")
+        vals = {**opt, **{k: _num(v, f"{self.mode} {k}") for k, v in self.params.items()}}
+        if self.mode == "square":
+            _num(vals["period"], "square period", positive=True)
+            if not 0.0 < vals["duty"] < 1.0:
+                raise LabError(f"square duty={vals['duty']!r} must be in (0, 1)")
+        if self.mode == "sine":
+            _num(vals["frequency"], "sine frequency (Hz)", positive=True)
+        object.__setattr__(self, "params", vals)
+        if (
+            not isinstance(self.channel, (int, np.integer))
+            or isinstance(self.channel, bool)
+            or self.channel < 0
+        ):
+            raise LabError(f"reference channel={self.channel!r} must be an integer >= 0")
+        object.__setattr__(self, "channel", int(self.channel))
+        if self.t0 is not None:
+            object.__setattr__(self, "t0", _num(self.t0, "t0"))
+
+    def resolve(self, run: RunContext) -> Action:
+        n_r = run.n_r
+        if self.channel >= n_r:
+            raise LabError(
+                f"reference channel {self.channel} does not exist: the running controller has "
+                f"{n_r} reference channel(s)"
+                + (
+                    " (a regulator u = -K x; redesign with track='<state>' to follow a reference)"
+                    if n_r == 0
+                    else ""
+                )
+            )
+        return self
+
+    def signal(self, t0: float) -> Any:
+        from pendulab.sim import signals as sg
+
+        p = self.params
+        if self.mode == "constant":
+            return sg.constant(p["value"])
+        if self.mode == "square":
+            return sg.square((p["low"], p["high"]), p["period"], t0=t0, duty=p["duty"])
+        if self.mode == "sine":
+            return sg.sine(p["amplitude"], p["frequency"], phase=p["phase"], offset=p["offset"], t0=t0)
+        return sg.ramp(p["slope"], t0, offset=p["offset"])
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        self.resolve(run)
+        t0 = run.t if self.t0 is None else self.t0
+        run.set_reference_channel(self.channel, self.signal(t0))
+        return dataclasses.replace(self, t0=t0).payload()
+
+
+@dataclass(frozen=True)
+class Poke(Action):
+    """The velocity of ``coordinate`` jumps by ``delta_v`` (m/s or rad/s) — a tap on the rig."""
+
+    name: ClassVar[str] = "poke"
+    coordinate: str = ""
+    delta_v: float = 0.0
+
+    def __post_init__(self) -> None:
+        _name(self.coordinate, "poke coordinate")
+        object.__setattr__(self, "delta_v", _num(self.delta_v, "poke delta_v"))
+
+    def resolve(self, run: RunContext) -> Action:
+        run.velocity_index(self.coordinate, "poke")
+        return self
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        run.poke(self.coordinate, self.delta_v)
+        return self.payload()
+
+
+@dataclass(frozen=True)
+class Pulse(Action):
+    """A generalized force ``amplitude`` (N on a translation, N·m on a rotation) on ``coordinate``
+    from ``t0`` (default: when applied) for ``duration`` s (> 0, at most 60 s)."""
+
+    name: ClassVar[str] = "pulse"
+    coordinate: str = ""
+    amplitude: float = 0.0
+    duration: float = 0.0
+    t0: float | None = None
+
+    def __post_init__(self) -> None:
+        _name(self.coordinate, "pulse coordinate")
+        object.__setattr__(self, "amplitude", _num(self.amplitude, "pulse amplitude"))
+        d = _num(self.duration, "pulse duration (s)", positive=True)
+        if d > 60.0:
+            raise LabError(
+                f"pulse duration={self.duration!r} s must be at most 60 s "
+                "(use a reference or a scenario force for longer ones)"
+            )
+        object.__setattr__(self, "duration", d)
+        if self.t0 is not None:
+            object.__setattr__(self, "t0", _num(self.t0, "t0"))
+
+    def resolve(self, run: RunContext) -> Action:
+        run.coordinate_index(self.coordinate, "pulse")
+        return self
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        t0 = run.t if self.t0 is None else self.t0
+        run.add_pulse(self.coordinate, self.amplitude, t0, t0 + self.duration)
+        return dataclasses.replace(self, t0=t0).payload()
+
+
+@dataclass(frozen=True)
+class SetParameter(Action):
+    """A plant parameter takes ``value`` (SI units), validated by the plant's parameter ranges."""
+
+    name: ClassVar[str] = "set_parameter"
+    parameter: str = ""
+    value: float = 0.0
+
+    def __post_init__(self) -> None:
+        _name(self.parameter, "parameter")
+        object.__setattr__(self, "value", _num(self.value, f"parameter {self.parameter}"))
+
+    def resolve(self, run: RunContext) -> Action:
+        run.check_parameter(self.parameter, self.value)
+        return self
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        run.set_parameter(self.parameter, self.value)
+        return self.payload()
+
+
+@dataclass(frozen=True)
+class SetNonIdeal(Action):
+    """A non-ideality of the scenario (a field of :class:`~pendulab.sim.NonIdealities`, or "all")
+    on or off.  Only those the scenario configures can be switched."""
+
+    name: ClassVar[str] = "set_nonideal"
+    which: str = ""
+    on: bool = True
+
+    def __post_init__(self) -> None:
+        _name(self.which, "non-ideality")
+        object.__setattr__(self, "on", _flag(self.on, "on"))
+
+    def resolve(self, run: RunContext) -> Action:
+        run.check_nonideal(self.which, self.on)
+        return self
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        run.set_nonideal(self.which, self.on)
+        return self.payload()
+
+
+@dataclass(frozen=True)
+class SetControllerEnabled(Action):
+    """Controller on, or off: the thesis's free-fall mode (ch. 11).  Off, the input is 0 and the
+    controller's internal state (integrators, filters) is frozen until it is switched on again."""
+
+    name: ClassVar[str] = "set_controller_enabled"
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "enabled", _flag(self.enabled, "enabled"))
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        run.set_controller_enabled(self.enabled)
+        return self.payload()
+
+
+@dataclass(frozen=True)
+class SetSupervisorMode(Action):
+    """The supervisor in ``"trip"`` (stop on a watchdog, as the rig) or ``"warn"`` mode."""
+
+    name: ClassVar[str] = "set_supervisor_mode"
+    mode: str = "trip"
+
+    def __post_init__(self) -> None:
+        from pendulab.lab.supervisor import check_mode
+
+        check_mode(self.mode)
+
+    def apply(self, run: LabRun) -> dict[str, Any]:
+        run.set_supervisor_mode(self.mode)
+        return self.payload()
+
+
+#: every action by name
+ACTIONS: dict[str, type[Action]] = {
+    cls.name: cls
+    for cls in (
+        SetGains,
+        Redesign,
+        SetReference,
+        Poke,
+        Pulse,
+        SetParameter,
+        SetNonIdeal,
+        SetControllerEnabled,
+        SetSupervisorMode,
+    )
+}
+
+
+def make_action(name: str, payload: Mapping[str, Any] | None = None) -> Action:
+    """The action ``name`` built from its payload (keyword fields); LabError for unknown names/keys."""
+    if not isinstance(name, str) or name not in ACTIONS:
+        raise LabError(f"unknown action {name!r}{did_you_mean(str(name), list(ACTIONS))}")
+    cls = ACTIONS[name]
+    fields = [f.name for f in dataclasses.fields(cls)]
+    data = dict(payload or {})
+    for k in data:
+        if k not in fields:
+            raise LabError(f"action {name!r} has no field {k!r}{did_you_mean(str(k), fields)}")
+    try:
+        return cls(**data)
+    except TypeError as exc:  # pragma: no cover - every field has a default
+        raise LabError(f"action {name!r}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class AppliedAction:
+    """An action as it took effect: simulation step, time t = step·dt (s), name and payload."""
+
+    step: int
+    t: float
+    name: str
+    payload: Mapping[str, Any]
+
+    def action(self) -> Action:
+        return make_action(self.name, self.payload)
+
+
+def replay(
+    scenario: LabScenario,
+    actions: Sequence[AppliedAction | Mapping[str, Any]],
+    *,
+    n_steps: int,
+    seed: int,
+) -> Trajectory:
+    """Run ``scenario`` offline for ``n_steps`` steps, applying ``actions`` at their recorded steps.
+
+    ``actions`` are :class:`AppliedAction` records or the store's dicts ``{"step", "name",
+    "payload", ...}``.  The run uses the same engine, supervisor and action code as a live
+    :class:`~pendulab.lab.session.LabSession`, without pacing or threads; it stops early where the
+    live run tripped.  Returns the :class:`Trajectory` (the current instant is the last sample, as a
+    recorded run's last row).
+    """
+    from pendulab.lab.session import LabRun
+
+    if not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+        raise LabError(f"n_steps={n_steps!r} must be an integer >= 0")
+    run = LabRun(scenario, seed=seed)
+    for rec in actions:
+        if isinstance(rec, AppliedAction):
+            step, name, payload = rec.step, rec.name, rec.payload
+        else:
+            step, name, payload = int(rec["step"]), str(rec["name"]), rec["payload"]
+        run.schedule(make_action(name, payload), step)
+    run.advance_to(int(n_steps))
+    run.finish()
+    return run.trajectory()
+
+
+def replay_run(store: Any, run_id: int, scenario: LabScenario) -> Trajectory:
+    """:func:`replay` of a recorded run: its actions, seed and length from ``store``."""
+    info = store.info(run_id)
+    seed = info["metadata"].get("seed")
+    if seed is None:
+        raise LabError(f"run {run_id} has no recorded seed; it was not recorded by a LabSession")
+    n_rows = int(info["n_rows"])
+    if n_rows == 0:
+        raise LabError(f"run {run_id} has no samples to replay")
+    if info["plant"] != scenario.plant.name:
+        raise LabError(f"run {run_id} is of plant {info['plant']!r}, the scenario of {scenario.plant.name!r}")
+    return replay(scenario, store.actions(run_id), n_steps=n_rows - 1, seed=int(seed))
+
+
+__all__ = [
+    "ACTIONS",
+    "DESIGNS",
+    "REFERENCE_MODES",
+    "Action",
+    "AppliedAction",
+    "Poke",
+    "Pulse",
+    "Redesign",
+    "SetControllerEnabled",
+    "SetGains",
+    "SetNonIdeal",
+    "SetParameter",
+    "SetReference",
+    "SetSupervisorMode",
+    "build_law",
+    "make_action",
+    "replay",
+    "replay_run",
+]
