@@ -398,9 +398,14 @@ class Simulator:
                 raise SimulationError(f"substeps={substeps!r} must be 'auto' or an integer >= 1")
             self.stiffness = float("nan")
             return substeps
-        lin = self.plant.linearize()
-        A = np.asarray(lin.A, dtype=float)
-        Bp = np.asarray(lin.B, dtype=float)
+        jac = getattr(self.plant, "jacobians", None)
+        if jac is not None:  # plain arrays: no control.StateSpace to build on every run
+            A, Bp, _ = jac()
+        else:
+            lin = self.plant.linearize()
+            A, Bp = lin.A, lin.B
+        A = np.asarray(A, dtype=float)
+        Bp = np.asarray(Bp, dtype=float)
         R = self.R
         if not R.discrete:
             Dx = R.D[:, R.n_r :]
