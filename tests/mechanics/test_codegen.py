@@ -52,12 +52,20 @@ def test_spring_mass_generated_module(tmp_path, monkeypatch):
     assert calls == [1] and again.rhs is not None
     assert list(tmp_path.glob("*.py")) == [tmp_path / "spring_mass_test_k1.py"]
     dx = np.empty(2)
-    p = np.array([2.0, 8.0, 0.5])
+    assert mod.N_BASE == 3
+    p = np.zeros(mod.N_P)
+    p[:3] = [2.0, 8.0, 0.5]
+    mod.derived(p)  # parameter-only subexpressions (1/m, k/m, ...) follow the parameters
     mod.rhs(np.array([0.1, -0.3]), np.array([1.0]), np.array([0.25]), p, dx)
     # m ẍ = F + w − k x − b ẋ
     assert dx[0] == -0.3
     assert dx[1] == pytest.approx((1.0 + 0.25 - 8.0 * 0.1 - 0.5 * -0.3) / 2.0, rel=1e-15)
     assert mod.energy(np.array([0.1, -0.3]), p) == pytest.approx(0.5 * 2 * 0.09 + 0.5 * 8 * 0.01)
+    # a parameter change followed by derived() is seen by the rhs
+    p[0] = 4.0
+    mod.derived(p)
+    mod.rhs(np.array([0.1, -0.3]), np.array([1.0]), np.array([0.25]), p, dx)
+    assert dx[1] == pytest.approx((1.0 + 0.25 - 8.0 * 0.1 - 0.5 * -0.3) / 4.0, rel=1e-15)
 
 
 def test_state_layout_must_list_every_state_once():

@@ -255,3 +255,20 @@ def test_bad_input_raises_clear_errors() -> None:
         sim.set_parameter("m", float("nan"))
     with pytest.raises(SimulationError, match="t_final"):
         simulate(plant, None, t_final=-1.0)
+
+
+def test_parameter_change_refreshes_the_derived_parameters():
+    """A parameter change in a run equals a run of the changed plant (the compiled model keeps
+    parameter-only subexpressions in p; they must follow the change)."""
+    import numpy as np
+
+    from pendulab.plants import get_plant
+    from pendulab.sim import signals as sg
+    from pendulab.sim import simulate
+
+    plant = get_plant("ip02-sip")
+    changed = simulate(plant, None, x0=[0, 0.1, 0, 0], t_final=0.3,
+                       disturbances=[sg.parameter_change("Mp", 0.3, 0.0)])
+    direct = simulate(plant.with_params(Mp=0.3), None, x0=[0, 0.1, 0, 0], t_final=0.3)
+    np.testing.assert_array_equal(changed.x, direct.x)
+    assert np.abs(changed.x - simulate(plant, None, x0=[0, 0.1, 0, 0], t_final=0.3).x).max() > 1e-4

@@ -130,6 +130,45 @@ def _solve_lines(n: int, indent: str) -> list[str]:
     return out
 
 
+def _hoist_parameters(
+    exprs: Sequence[sp.Expr], params: set[sp.Symbol]
+) -> tuple[list[sp.Expr], list[tuple[sp.Symbol, sp.Expr]]]:
+    """Replace every maximal parameter-only subexpression by a symbol ``d_k``.
+
+    In sums and products the parameter-only terms or factors are grouped into one symbol, so
+    ``Kg²·Kt·ηg·u/(Rm·r_mp)`` becomes ``d_3·u``. Returns the rewritten expressions and the
+    (symbol, expression) list in creation order.
+    """
+    table: dict[sp.Expr, sp.Symbol] = {}
+    order: list[tuple[sp.Symbol, sp.Expr]] = []
+
+    def new(e: sp.Expr) -> sp.Expr:
+        if e.is_Number or e in params:
+            return e
+        if e not in table:
+            table[e] = sp.Symbol(f"d_{len(order)}")
+            order.append((table[e], e))
+        return table[e]
+
+    def only_params(e: sp.Expr) -> bool:
+        return e.free_symbols <= params
+
+    def rec(e: sp.Expr) -> sp.Expr:
+        if e.is_Atom or not e.free_symbols:
+            return e
+        if only_params(e):
+            return new(e)
+        if isinstance(e, (sp.Add, sp.Mul)):
+            pargs = [a for a in e.args if only_params(a)]
+            rest = [rec(a) for a in e.args if not only_params(a)]
+            if pargs:
+                return e.func(new(e.func(*pargs)), *rest)
+            return e.func(*rest)
+        return e.func(*[rec(a) for a in e.args])
+
+    return [rec(sp.sympify(e)) for e in exprs], order
+
+
 def generate_source(
     eom: EquationsOfMotion,
     layout: StateLayout,
@@ -181,14 +220,32 @@ def generate_source(
     G = sp.Matrix(n, len(zs), lambda i, j: sp.diff(f[i], zs[j]) - sp.diff(Ma[i], zs[j]))
     Cjac = [[sp.diff(h, z) for z in state_syms] for h in outputs]
 
-    used = set().union(
-        *(e.free_symbols for e in [*M, *f, energy, *outputs, *G])
-    )
+    # Parameter-only subexpressions are computed once per parameter set (``derived``), not at
+    # every call: the rhs keeps only what depends on the state and the input.
+    base_syms = [sp.Symbol(f"p_{name}") for name in parameter_names]
+    flat = [*M, *f, energy, *outputs, *G, *(c for row in Cjac for c in row)]
+    flat, derived = _hoist_parameters(flat, set(base_syms))
+    it = iter(flat)
+    M = sp.Matrix(n, n, [next(it) for _ in range(n * n)])
+    f = sp.Matrix(n, 1, [next(it) for _ in range(n)])
+    energy = next(it)
+    outputs = [next(it) for _ in outputs]
+    G = sp.Matrix(n, len(zs), [next(it) for _ in range(n * len(zs))])
+    Cjac = [[next(it) for _ in state_syms] for _ in outputs]
+    n_base = len(parameter_names)
+
+    used = set().union(*(e.free_symbols for e in flat))
     unpack_x = [f"    {s} = x[{i}]" for i, s in enumerate(state_syms) if s in used]
     unpack_p = [
         f"    p_{name} = p[{i}]"
         for i, name in enumerate(parameter_names)
         if sp.Symbol(f"p_{name}") in used
+    ] + [f"    {d} = p[{n_base + k}]" for k, (d, _) in enumerate(derived) if d in used]
+    derived_used = set().union(set(), *(e.free_symbols for _, e in derived))
+    unpack_base = [
+        f"    p_{name} = p[{i}]"
+        for i, name in enumerate(parameter_names)
+        if sp.Symbol(f"p_{name}") in derived_used
     ]
     unpack_u = [f"    {s} = u[{i}]" for i, s in enumerate(input_syms) if s in used]
 
@@ -200,12 +257,24 @@ def generate_source(
         "import numpy as np",
         "from numba import njit",
         "",
+        f"N_BASE = {n_base}",
+        f"N_P = {n_base + len(derived)}",
         f"N_Q = {n}",
         f"N_X = {len(layout.names)}",
         f"COORDINATES = {tuple(c.name for c in coords)!r}",
         f"STATES = {tuple(layout.names)!r}",
         f"Q_INDEX = {q_index!r}",
         f"QD_INDEX = {qd_index!r}",
+        "",
+        "",
+        "@njit(cache=True)",
+        "def derived(p):",
+        '    """Fill p[N_BASE:] with the parameter-only subexpressions of the model."""',
+        *unpack_base,
+    ]
+    _emit(L, [f"p[{n_base + k}]" for k in range(len(derived))], [e for _, e in derived], "    ")
+    L += [
+        "    pass",
         "",
         "",
         "@njit(cache=True, fastmath=False)",

@@ -46,6 +46,10 @@ class CompiledPlant(NamedTuple):
     ``rhs(x, u, w, p, dx)`` writes ẋ into ``dx``; ``output(x, p, y)`` writes y; all arguments are
     1-D float64 arrays. ``w`` holds one generalized disturbance force per coordinate (N for a
     translation, N·m for a rotation, V for an electrical loop).
+
+    ``p`` holds the parameters in the order of ``param_names`` followed by the model's
+    parameter-only subexpressions; after changing an entry of ``p[:len(param_names)]`` call
+    ``derive(p)`` to refresh the rest.
     """
 
     rhs: Any
@@ -57,6 +61,7 @@ class CompiledPlant(NamedTuple):
     n_u: int
     n_y: int
     n_q: int
+    derive: Any = None
 
 
 class Plant:
@@ -242,6 +247,9 @@ class _Generated:
         self.output = module.output
         self.output_jac = module.output_jac
         self.n_q = int(module.N_Q)
+        self.derived = module.derived
+        self.n_base = int(module.N_BASE)
+        self.n_p = int(module.N_P)
         self.coordinates: tuple[str, ...] = tuple(module.COORDINATES)
         self.q_index: tuple[int | None, ...] = tuple(module.Q_INDEX)
         self.qd_index: tuple[int, ...] = tuple(module.QD_INDEX)
@@ -337,7 +345,12 @@ class LagrangianPlant(Plant):
     # -- numeric ----------------------------------------------------------------------------------
     @cached_property
     def _p(self) -> np.ndarray:
-        return self.params.vector()
+        """Parameters in field order, then the model's parameter-only subexpressions."""
+        g = self._code()
+        full = np.zeros(g.n_p)
+        full[: g.n_base] = self.params.vector()
+        g.derived(full)
+        return full
 
     @cached_property
     def compiled(self) -> CompiledPlant:  # type: ignore[override]
@@ -352,6 +365,7 @@ class LagrangianPlant(Plant):
             n_u=self.n_u,
             n_y=self.n_y,
             n_q=g.n_q,
+            derive=g.derived,
         )
 
     def _as_disturbance(self, w: Any, batch: tuple[int, ...]) -> np.ndarray:

@@ -130,6 +130,10 @@ def monte_carlo(
             plant.with_params(**{k: float(v[i]) for k, v in drawn.items()})
         except (TypeError, ValueError) as exc:
             raise ParameterError(f"run {i}: drawn parameters rejected by {plant.name}: {exc}") from None
+    derive = getattr(plant.compiled, "derive", None)
+    if derive is not None and drawn:  # refresh each run's parameter-only subexpressions
+        for i in range(n_runs):
+            derive(P[i])
     from pendulab.sim.engine import _count_multiples
 
     run_seeds = np.random.SeedSequence(seed).spawn(n_runs)

@@ -430,6 +430,9 @@ class Simulator:
         except (TypeError, ValueError) as exc:
             raise ParameterError(f"{name}={value!r}: {exc}") from None
         self.p[self.param_names.index(name)] = v
+        derive = getattr(self.plant.compiled, "derive", None)
+        if derive is not None:  # the model's parameter-only subexpressions follow the change
+            derive(self.p)
         self._p_log.append((self.t, name, v))
 
     def poke(self, coordinate: str | int, delta_v: float) -> None:
