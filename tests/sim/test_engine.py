@@ -272,3 +272,59 @@ def test_parameter_change_refreshes_the_derived_parameters():
     direct = simulate(plant.with_params(Mp=0.3), None, x0=[0, 0.1, 0, 0], t_final=0.3)
     np.testing.assert_array_equal(changed.x, direct.x)
     assert np.abs(changed.x - simulate(plant, None, x0=[0, 0.1, 0, 0], t_final=0.3).x).max() > 1e-4
+
+
+# -- Karnopp friction on the IP02 cart (open loop: the reference is the motor voltage) -----------
+
+
+def _cart_friction(coulomb, stiction):
+    from pendulab.plants import get_plant
+    from pendulab.sim.nonideal import CoulombFriction
+
+    cart = get_plant("ip02-cart")
+    p = cart.params
+    force_per_volt = p.eta_g * p.Kg * p.eta_m * p.Kt / (p.Rm * p.r_mp)          # N/V
+    damping = p.Beq + p.eta_g * p.Kg**2 * p.eta_m * p.Kt * p.Km / (p.Rm * p.r_mp**2)  # N·s/m
+    ni = NonIdealities(friction=(CoulombFriction("x_c", coulomb, stiction),))
+    return cart, force_per_volt, damping, ni
+
+
+def test_stiction_holds_the_cart_under_a_small_force():
+    cart, fpv, _, ni = _cart_friction(1.5, 2.0)
+    V = 1.0  # 1.73 N < 2 N of stiction
+    assert V * fpv < 2.0
+    tr = simulate(cart, None, reference=V, nonideal=ni, t_final=1.0)
+    assert np.abs(tr["x_c"]).max() < 1e-9 and np.abs(tr["x_c_dot"]).max() < 1e-4
+
+
+def test_breakaway_then_coulomb_level_sets_the_speed():
+    cart, fpv, c, ni = _cart_friction(1.5, 2.0)
+    V = 1.5  # 2.59 N > 2 N: the cart breaks away and slides against 1.5 N
+    tr = simulate(cart, None, reference=V, nonideal=ni, t_final=2.0)
+    v_ss = (V * fpv - 1.5) / c   # M ẍ = F − c ẋ − F_c in steady state
+    assert tr["x_c_dot"][-1] == pytest.approx(v_ss, rel=1e-6)
+
+
+def test_sliding_cart_stops_when_coulomb_and_viscous_friction_predict():
+    """No input, v(0) = 0.2 m/s: v(t) = (v0 + Fc/c) e^{−ct/M} − Fc/c stops at
+    t* = (M/c) ln(1 + c v0 / Fc), then stays at rest."""
+    cart, _, c, ni = _cart_friction(0.8, 0.8)
+    M, v0, Fc = cart.params.M_eq, 0.2, 0.8
+    t_stop = M / c * math.log(1 + c * v0 / Fc)
+    tr = simulate(cart, None, reference=0.0, nonideal=ni, x0=[0.0, v0], t_final=0.5)
+    v = tr["x_c_dot"]
+    at_rest = tr.t[v == 0.0]
+    # it is caught within the velocity window (2·F_c·dt/M, about 2 ms of deceleration here)
+    assert at_rest[0] == pytest.approx(t_stop, abs=2e-3)
+    assert np.all(v[tr.t >= at_rest[0]] == 0.0)  # and then held at rest: no creep
+    x_stop = (M / c) * ((v0 + Fc / c) * (1 - math.exp(-c * t_stop / M))) - Fc / c * t_stop
+    assert tr["x_c"][-1] == pytest.approx(x_stop, rel=1e-3)
+
+
+def test_a_friction_window_narrower_than_one_step_is_an_error():
+    from pendulab.sim.nonideal import CoulombFriction
+
+    cart, *_ = _cart_friction(0.8, 0.8)
+    ni = NonIdealities(friction=(CoulombFriction("x_c", 0.8, 0.8, v_window=1e-4),))
+    with pytest.raises(SimulationError, match="v_window=0.0001 is narrower"):
+        simulate(cart, None, reference=0.0, nonideal=ni, x0=[0.0, 0.2], t_final=0.1)

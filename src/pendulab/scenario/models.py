@@ -472,7 +472,7 @@ class FrictionSpec(Section):
     coordinate: str
     coulomb: Annotated[float, Field(ge=0.0)]
     stiction: Annotated[float, Field(ge=0.0)] | None = None
-    v_window: Annotated[float, Field(gt=0.0)] = 1e-4
+    v_window: Annotated[float, Field(gt=0.0)] | None = None  # None: chosen by the engine
 
 
 class VelocityFilterSpec(Section):

@@ -545,6 +545,13 @@ def _run(
             if continuous:
                 for i in range(nc):
                     xc[i] += h / 6.0 * (cc[0, i] + 2.0 * cc[1, i] + 2.0 * cc[2, i] + cc[3, i])
+            if nf > 0:
+                # Karnopp: a coordinate that the friction now holds is at rest — its velocity,
+                # inside the window, is set to zero instead of creeping on.
+                _plant_rhs(rhs, x, ua, w, p, dx, fr_q, fr_v, fr_par, G, tmp, wt, fM, fb, ff, stuck)
+                for i in range(nf):
+                    if stuck[i] == 1:
+                        x[fr_v[i]] = 0.0
         # divergence: keep the last finite state, record, stop
         bad = -1
         for i in range(nx):

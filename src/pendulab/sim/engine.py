@@ -306,7 +306,7 @@ class Simulator:
                 raise SimulationError(f"friction on {f.coordinate!r} needs its velocity as a state")
             fq.append(q)
             fv.append(int(v))
-            fp.append([float(f.coulomb), f.breakaway, float(f.v_window)])
+            fp.append([float(f.coulomb), f.breakaway, self._friction_window(f, q, int(v))])
         self.fr_q = np.array(fq, dtype=np.int64)
         self.fr_v = np.array(fv, dtype=np.int64)
         self.fr_par = np.array(fp, dtype=np.float64).reshape(-1, 3)
@@ -365,6 +365,26 @@ class Simulator:
                 self.cam_mask[_resolve_state(self.plant, s, "camera")] = 1.0
             self.cam_fps = float(ni.camera.fps)
         self.cam_hold = np.zeros(n_x)
+
+    def _friction_window(self, f: Any, q: int, v: int) -> float:
+        """Karnopp velocity window: F_c·dt·|∂v̇/∂w| at x0 is the velocity change of one step."""
+        x = np.asarray(self.x, dtype=float)
+        u = np.zeros(self.n_u)
+        w = np.zeros(self.n_q)
+        a0 = self.plant.rhs(x, u, w)[v]
+        w[q] = 1.0
+        per_unit = abs(self.plant.rhs(x, u, w)[v] - a0)
+        step_change = float(f.coulomb) * per_unit * self.dt
+        if f.v_window is None:
+            return max(2.0 * step_change, 1e-9)
+        if float(f.v_window) < step_change:
+            raise SimulationError(
+                f"friction on {f.coordinate!r}: v_window={f.v_window!r} is narrower than the "
+                f"velocity change Coulomb friction makes in one step ({step_change:.3g} at dt="
+                f"{self.dt:g} s); use v_window >= {2 * step_change:.2g}, a smaller dt, or "
+                "v_window=None (automatic)"
+            )
+        return float(f.v_window)
 
     def _limit_arrays(self) -> None:
         self.lim_lo = np.full(self.n_x, -np.inf)

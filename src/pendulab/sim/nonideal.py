@@ -91,19 +91,26 @@ class DeadBand:
 @dataclass(frozen=True)
 class CoulombFriction:
     """Karnopp friction on ``coordinate``: Coulomb level F_c, stiction F_s ≥ F_c (N or N·m),
-    velocity window (m/s or rad/s) inside which the coordinate counts as at rest."""
+    velocity window (m/s or rad/s) inside which the coordinate counts as at rest.
+
+    The window must be wider than the velocity change that F_c makes in one step (F_c·dt/M),
+    or a decelerating coordinate steps over it and chatters instead of sticking. ``v_window =
+    None`` (the default) lets the engine choose twice that change at the initial state; an
+    explicit window that is too narrow is an error.
+    """
 
     coordinate: str | int
     coulomb: float
     stiction: float | None = None
-    v_window: float = 1e-4
+    v_window: float | None = None
 
     def __post_init__(self) -> None:
         fc = _pos(self.coulomb, "coulomb", allow_zero=True)
         fs = fc if self.stiction is None else _pos(self.stiction, "stiction", allow_zero=True)
         if fs < fc:
             raise ParameterError(f"stiction={self.stiction!r} must be >= coulomb={self.coulomb!r}")
-        _pos(self.v_window, "v_window")
+        if self.v_window is not None:
+            _pos(self.v_window, "v_window")
 
     @property
     def breakaway(self) -> float:
