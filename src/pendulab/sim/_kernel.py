@@ -215,102 +215,6 @@ def _plant_rhs(rhs, xs, ua, w, p, dx, fr_q, fr_v, fr_par, G, tmp, wt, fM, fb, ff
             dx[k] += ff[i] * G[i, k]
 
 
-@nb.njit(cache=True, inline="always")
-def _law_output(xc, v, A, B, C, D, ulo, uhi, aw, uc, dxc, continuous):  # type: ignore[no-untyped-def]
-    """u = clip(C xc + D v); the state update A xc + B v with conditional-integration anti-windup.
-
-    Writes the derivative (continuous) or the next state (discrete) into dxc.
-    """
-    nu = C.shape[0]
-    nc = A.shape[0]
-    nv = v.shape[0]
-    for j in range(nu):
-        s = 0.0
-        for i in range(nc):
-            s += C[j, i] * xc[i]
-        for i in range(nv):
-            s += D[j, i] * v[i]
-        uc[j] = s
-    for i in range(nc):
-        s = 0.0
-        for k in range(nc):
-            s += A[i, k] * xc[k]
-        for k in range(nv):
-            s += B[i, k] * v[k]
-        dxc[i] = s
-    for j in range(nu):
-        d = 0.0
-        if uc[j] > uhi[j]:
-            uc[j] = uhi[j]
-            d = 1.0
-        elif uc[j] < ulo[j]:
-            uc[j] = ulo[j]
-            d = -1.0
-        if d != 0.0:
-            for i in range(nc):
-                if aw[i] != 0.0:
-                    change = dxc[i] if continuous else dxc[i] - xc[i]
-                    if change * C[j, i] * d > 0.0:
-                        dxc[i] = 0.0 if continuous else xc[i]
-
-
-@nb.njit(cache=True, inline="always")
-def _actuator(uc, ua, sat, dead):  # type: ignore[no-untyped-def]
-    for j in range(uc.shape[0]):
-        u = uc[j]
-        if u > sat[j]:
-            u = sat[j]
-        elif u < -sat[j]:
-            u = -sat[j]
-        if dead[j] > 0.0:
-            if abs(u) <= dead[j]:
-                u = 0.0
-            elif u > 0.0:
-                u -= dead[j]
-            else:
-                u += dead[j]
-        ua[j] = u
-
-
-@nb.njit(cache=True)
-def _measure(
-    x, ym, ist, q_step, n_std, noise, dbuf, dly, vf_pos, vf_vel, vf_mat, vf_state, cam_mask, cam_hold, mcur
-):  # type: ignore[no-untyped-def]
-    """One sample of the measurement chain: camera hold → quantization → noise → delay → filter."""
-    nx = x.shape[0]
-    for i in range(nx):
-        val = cam_hold[i] if cam_mask[i] != 0.0 else x[i]
-        q = q_step[i]
-        if q > 0.0:
-            a = math.floor(abs(val) / q + 0.5) * q
-            val = a if val >= 0.0 else -a
-        if n_std[i] > 0.0:
-            val += n_std[i] * noise[ist[IST_NOISE], i]
-        mcur[i] = val
-    if noise.shape[0] > 0:
-        ist[IST_NOISE] += 1
-    ns = ist[IST_NS]
-    nb_ = dly + 1
-    w = ns % nb_
-    for i in range(nx):
-        dbuf[w, i] = mcur[i]
-    r = (ns - dly) % nb_ if ns >= dly else 0
-    for i in range(nx):
-        ym[i] = dbuf[r, i]
-    for k in range(vf_pos.shape[0]):
-        u0 = ym[vf_pos[k]]
-        if ist[IST_VFINIT] == 0:
-            vf_state[k, 0] = vf_mat[9] * u0
-            vf_state[k, 1] = vf_mat[10] * u0
-        s0 = vf_state[k, 0]
-        s1 = vf_state[k, 1]
-        ym[vf_vel[k]] = vf_mat[6] * s0 + vf_mat[7] * s1 + vf_mat[8] * u0
-        vf_state[k, 0] = vf_mat[0] * s0 + vf_mat[1] * s1 + vf_mat[4] * u0
-        vf_state[k, 1] = vf_mat[2] * s0 + vf_mat[3] * s1 + vf_mat[5] * u0
-    ist[IST_VFINIT] = 1
-    ist[IST_NS] = ns + 1
-
-
 @nb.njit(cache=True)
 def _run(
     rhs,
@@ -375,7 +279,6 @@ def _run(
     continuous = m == 0
     nf = fr_q.shape[0]
     sig = np.zeros(n_r + n_q)
-    v = np.empty(n_r + nx)
     uc = np.empty(nu)
     ua = np.empty(nu)
     uc0 = np.empty(nu)
@@ -416,30 +319,75 @@ def _run(
                     if cam_mask[i] != 0.0:
                         cam_hold[i] = x[i]
         if not continuous and kg % m == 0:
-            _measure(
-                x,
-                ym,
-                ist,
-                q_step,
-                n_std,
-                noise,
-                dbuf,
-                dly,
-                vf_pos,
-                vf_vel,
-                vf_mat,
-                vf_state,
-                cam_mask,
-                cam_hold,
-                mcur,
-            )
-            eval_signals(spec, table, ext, j * n_sub * 3, t, False, tol, sig)
+            # One sample of the measurement chain (camera hold → quantization → noise → delay →
+            # velocity filter) and of the discrete law, written out here: helper calls with
+            # array arguments cost reference counting on every sample.
+            for i in range(nx):
+                val = cam_hold[i] if cam_mask[i] != 0.0 else x[i]
+                qs = q_step[i]
+                if qs > 0.0:
+                    aq = math.floor(abs(val) / qs + 0.5) * qs
+                    val = aq if val >= 0.0 else -aq
+                if n_std[i] > 0.0:
+                    val += n_std[i] * noise[ist[IST_NOISE], i]
+                mcur[i] = val
+            if noise.shape[0] > 0:
+                ist[IST_NOISE] += 1
+            ns = ist[IST_NS]
+            nb_ = dly + 1
+            wslot = ns % nb_
+            for i in range(nx):
+                dbuf[wslot, i] = mcur[i]
+            rslot = (ns - dly) % nb_ if ns >= dly else 0
+            for i in range(nx):
+                ym[i] = dbuf[rslot, i]
+            for kf in range(vf_pos.shape[0]):
+                u0f = ym[vf_pos[kf]]
+                if ist[IST_VFINIT] == 0:
+                    vf_state[kf, 0] = vf_mat[9] * u0f
+                    vf_state[kf, 1] = vf_mat[10] * u0f
+                s0 = vf_state[kf, 0]
+                s1 = vf_state[kf, 1]
+                ym[vf_vel[kf]] = vf_mat[6] * s0 + vf_mat[7] * s1 + vf_mat[8] * u0f
+                vf_state[kf, 0] = vf_mat[0] * s0 + vf_mat[1] * s1 + vf_mat[4] * u0f
+                vf_state[kf, 1] = vf_mat[2] * s0 + vf_mat[3] * s1 + vf_mat[5] * u0f
+            ist[IST_VFINIT] = 1
+            ist[IST_NS] = ns + 1
+            if n_spec > 0:
+                eval_signals(spec, table, ext, j * n_sub * 3, t, False, tol, sig)
             for i in range(n_r):
                 rs[i] = sig[i]
-                v[i] = sig[i]
-            for i in range(nx):
-                v[n_r + i] = ym[i]
-            _law_output(xc, v, A, B, C, D, ulo, uhi, aw, uh, xnext, False)
+            # u = sat(C xc + D [r; y]), xc⁺ = A xc + B [r; y], conditional-integration anti-windup
+            for jj in range(nu):
+                acc = 0.0
+                for i in range(nc):
+                    acc += C[jj, i] * xc[i]
+                for i in range(n_r):
+                    acc += D[jj, i] * sig[i]
+                for i in range(nx):
+                    acc += D[jj, n_r + i] * ym[i]
+                uh[jj] = acc
+            for i in range(nc):
+                acc = 0.0
+                for kq in range(nc):
+                    acc += A[i, kq] * xc[kq]
+                for kq in range(n_r):
+                    acc += B[i, kq] * sig[kq]
+                for kq in range(nx):
+                    acc += B[i, n_r + kq] * ym[kq]
+                xnext[i] = acc
+            for jj in range(nu):
+                d = 0.0
+                if uh[jj] > uhi[jj]:
+                    uh[jj] = uhi[jj]
+                    d = 1.0
+                elif uh[jj] < ulo[jj]:
+                    uh[jj] = ulo[jj]
+                    d = -1.0
+                if d != 0.0:
+                    for i in range(nc):
+                        if aw[i] != 0.0 and (xnext[i] - xc[i]) * C[jj, i] * d > 0.0:
+                            xnext[i] = xc[i]
             for i in range(nc):
                 xc[i] = xnext[i]
         for i in range(nx):
