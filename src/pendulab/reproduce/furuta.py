@@ -53,15 +53,21 @@ TABLE7 = {  # Mp %, tr, tp, ts, td
 OPEN: dict[str, str] = {
     "T7-lqri-Mp": "Open. The LQR-I step response is computed with pendulab's gains (equal to eqs "
                   "196–199 to four digits) and with the printed ones, on "
-                  "both nonlinear models (Table 2: 4.02 %; virtual prototype: 3.87 %), linear and "
-                  "nonlinear agree; the delay time td reproduces to 0.01 %, so the time origin and "
-                  "the early response are the same. What produced 3.846 % is not stated.",
+                  "both nonlinear models for the π/3 step of Fig. 36 (Table 2: 4.02 %; virtual "
+                  "prototype: 3.87 %); the linear loop gives 5.45 %, so the printed run was "
+                  "nonlinear; the delay time td reproduces to 0.01 %, so the time origin and the "
+                  "early response are the same. Ruled out: other step sizes (no amplitude fits Mp "
+                  "and tp together), a discrete law (1–50 ms: Mp rises), torque saturation (peak "
+                  "0.055 N·m), an ode45-like solver and grid (≤ 0.003 s change). 3.846 % equals "
+                  "(1.08 − 1.04)/1.04, our peak and final value cut to two decimals — a reading of "
+                  "Fig. 36 we cannot verify. What produced it is not stated.",
     "T7-lqri-tr": "Open (0.3 % off, outside the printed precision): see T7-lqri-Mp.",
     "T7-lqri-tp": "Open (2 % off): the peak is flat, so tp read from a coarse output grid (the "
                   "dissertation's Simulink step is not stated) moves a lot; not checked.",
     "T7-lqri-ts": "Open: pendulab's 2 % settling time is 1.65 s (5 % band: 1.04 s); 2.460 s is "
-                  "not reached with either band. The dissertation says the values were taken "
-                  "from the graph of Fig. 36.",
+                  "not reached with either band (it is where θ1 enters a ±0.25 % band, which the "
+                  "text does not justify). The dissertation says the values were taken from the "
+                  "graph of Fig. 36.",
 }
 
 
