@@ -61,21 +61,29 @@ def test_pacing_at_1x_is_real_time(store):
 
 
 def test_pacing_at_10x_and_rate_change(store):
+    """Rates from the session's own frames (simulated t and wall time of each frame), so that the
+    test thread's sleeps do not enter the measurement."""
+
+    def rate_of(frames):
+        frames = [f for f in frames if f.state == "running"]
+        f0, f1 = frames[3], frames[-1]  # skip the first frames after a start or a rate change
+        return (f1.t - f0.t) / (f1.wall - f0.wall)
+
     with LabSession(sip(sample_time=1e-3), store=store, rate=10.0) as s:
+        sub = s.subscribe(maxsize=1000)
         s.start()
-        time.sleep(0.3)
-        t0, w0 = s.t, time.monotonic()
-        time.sleep(1.0)
-        t1, w1 = s.t, time.monotonic()
+        time.sleep(1.5)
+        fast = sub.drain()
         cpu10 = s.stats()["cpu"]
         s.set_rate(0.5)
-        time.sleep(0.3)
-        t2, w2 = s.t, time.monotonic()
-        time.sleep(0.6)
-        t3, w3 = s.t, time.monotonic()
-    print(f"\nat 10x: achieved {(t1 - t0) / (w1 - w0):.3f}x using {100 * cpu10:.0f} % of a core")
-    assert (t1 - t0) / (w1 - w0) == pytest.approx(10.0, rel=0.05)
-    assert (t3 - t2) / (w3 - w2) == pytest.approx(0.5, rel=0.1)
+        time.sleep(0.2)
+        sub.drain()
+        time.sleep(1.2)
+        slow = sub.drain()
+    r10, r05 = rate_of(fast), rate_of(slow)
+    print(f"\nat 10x: achieved {r10:.3f}x using {100 * cpu10:.0f} % of a core; at 0.5x: {r05:.3f}x")
+    assert r10 == pytest.approx(10.0, rel=0.05)
+    assert r05 == pytest.approx(0.5, rel=0.1)
 
 
 def test_life_cycle_single_step_pause_resume_reset(store):

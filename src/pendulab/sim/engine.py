@@ -105,6 +105,7 @@ def sample_ratio(T: float, dt: float) -> int:
 
 
 _RHS_CACHE: dict[int, Any] = {}
+_NO_EXT = np.zeros((1, 1))  # no user signals: the kernel reads nothing from it
 _ENTRY: list[Any] = []
 
 
@@ -310,6 +311,7 @@ class Simulator:
         self.fr_q = np.array(fq, dtype=np.int64)
         self.fr_v = np.array(fv, dtype=np.int64)
         self.fr_par = np.array(fp, dtype=np.float64).reshape(-1, 3)
+        self._no_noise = np.zeros((0, n_x))
         self.q_step = np.zeros(n_x)
         if ni.quantization is not None:
             for k, v_ in ni.quantization.steps.items():
@@ -318,6 +320,7 @@ class Simulator:
         if ni.noise is not None:
             for k, v_ in ni.noise.std.items():
                 self.n_std[_resolve_state(self.plant, k, "noise")] = float(v_)
+        self._noisy = bool(np.any(self.n_std > 0))
         self.dly = 0 if ni.delay is None else int(ni.delay.samples)
         self.dbuf = np.zeros((self.dly + 1, n_x))
         vp, vv = [], []
@@ -484,6 +487,8 @@ class Simulator:
         """Advance by n_steps steps of dt (fewer if an event stops the run); returns steps done."""
         if not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
             raise SimulationError(f"n_steps={n_steps!r} must be an integer >= 0")
+        if not self._actions:  # the lab's usual chunk: nothing scheduled in it
+            return self._chunk(int(n_steps)) if n_steps and self.ist[4] == 0 else 0
         done = 0
         target = self.k + int(n_steps)
         while self.k < target and self.ist[4] == 0:
@@ -512,7 +517,7 @@ class Simulator:
 
     def _ext(self, k0: int, n: int) -> np.ndarray:
         if not self._users:
-            return np.zeros((1, 1))
+            return _NO_EXT
         h = self.dt / self.substeps
         base = (k0 + np.arange(n))[:, None] * self.dt + np.arange(self.substeps)[None, :] * h
         times = (base[:, :, None] + np.array([0.0, 0.5 * h, h])[None, None, :]).reshape(-1)
@@ -533,10 +538,10 @@ class Simulator:
             self._realize()
         k0 = self.k
         R = self.R
-        if R.discrete and np.any(self.n_std > 0):
+        if R.discrete and self._noisy:
             noise = self.rng.standard_normal((_count_multiples(k0, n, self.m), self.n_x))
         else:
-            noise = np.zeros((0, self.n_x))
+            noise = self._no_noise
         n_rec = _count_multiples(k0, n, self.stride)
         rx = np.empty((n_rec, self.n_x))
         ruc = np.empty((n_rec, self.n_u))
@@ -604,11 +609,16 @@ class Simulator:
         )
         nr = int(self.ist[7])
         if nr:
-            ks = np.arange(k0, k0 + got)
-            ks = ks[ks % self.stride == 0][:nr]
+            if self.stride == 1:
+                ks = np.arange(k0, k0 + nr)
+            else:
+                ks = np.arange(k0, k0 + got)
+                ks = ks[ks % self.stride == 0][:nr]
+            rec = self._rec
+            whole = nr == n_rec
             for key, arr in (("x", rx), ("uc", ruc), ("ua", rua), ("y", ry), ("r", rr), ("xc", rxc)):
-                self._rec[key].append(arr[:nr])
-            self._rec["k"].append(ks)
+                rec[key].append(arr if whole else arr[:nr])
+            rec["k"].append(ks)
         return int(got)
 
     # -- results --------------------------------------------------------------------------------
