@@ -10,13 +10,13 @@ eigenvalue rather than hidden in the rank of an ill-conditioned controllability 
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pendulab.design.result import jsonable
 from pendulab.errors import DesignError, ShapeError, SpecificationError
 
 FloatArray = NDArray[np.float64]
@@ -260,7 +260,7 @@ def require_tracking_rank(a: FloatArray, b: FloatArray, e: FloatArray) -> FloatA
 def to_jsonable(value: Any) -> Any:
     """Convert arrays, numbers and ``control.StateSpace`` to JSON types.
 
-    Same encoding as :func:`pendulab.design.result.jsonable`: complex → ``{"re", "im"}`` (a real
+    Numbers are encoded by :func:`pendulab.design.result.jsonable`: complex → ``{"re", "im"}`` (a real
     number when the imaginary part is 0), ±inf → ``"inf"``/``"-inf"``, NaN → None; a
     ``control.StateSpace`` becomes ``{"A", "B", "C", "D", "dt", "inputs", "outputs"}``.
     """
@@ -281,22 +281,9 @@ def to_jsonable(value: Any) -> Any:
         return [to_jsonable(v) for v in value.tolist()]
     if isinstance(value, list | tuple):
         return [to_jsonable(v) for v in value]
-    if isinstance(value, complex | np.complexfloating):
-        c = complex(value)
-        if c.imag == 0.0:
-            return to_jsonable(c.real)
-        return {"re": to_jsonable(c.real), "im": to_jsonable(c.imag)}
-    if isinstance(value, bool | np.bool_):
-        return bool(value)
-    if isinstance(value, int | np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        f = float(value)
-        if math.isnan(f):
-            return None
-        if math.isinf(f):
-            return "inf" if f > 0 else "-inf"
-        return f
+    if isinstance(value, complex | np.complexfloating | bool | np.bool_ | int | np.integer
+                  | float | np.floating):
+        return jsonable(value)
     return value
 
 

@@ -443,20 +443,9 @@ class RunWriter:
         if due:
             self.flush()
 
-    def append_blocks(self, **blocks: np.ndarray) -> None:
-        """Append rows given as the blocks t, x, u_cmd, u, y, r, xc (each (n, width))."""
-        missing = [b for b in BLOCKS if b not in blocks]
-        if missing:
-            raise LabError(f"append_blocks needs {', '.join(missing)}")
-        n = np.asarray(blocks["t"]).shape[0]
-        cols = [np.asarray(blocks[b], dtype=np.float64).reshape(n, -1) for b in BLOCKS]
-        self.append(np.hstack(cols) if n else np.empty((0, self.layout.n_cols)))
-
     def append_trajectory(self, traj: Trajectory, start: int = 0) -> int:
         """Append rows ``start:`` of a trajectory; returns the new row count consumed."""
-        self.append_blocks(t=traj.t[start:, None], x=traj.x[start:], u_cmd=traj.u_cmd[start:],
-                           u=traj.u[start:], y=traj.y[start:], r=traj.r[start:],
-                           xc=traj.xc[start:])
+        self.append(rows_of(traj, start))
         return len(traj)
 
     def event(self, ev: Event) -> None:
