@@ -8,8 +8,12 @@
     the state derivative; M q̈ = f is solved by Gaussian elimination unrolled on scalars (M is
     symmetric positive definite, or has diagonal rows for driven coordinates, so no pivoting is
     needed: every leading principal minor is positive) — no allocation, safe for the engine's loop;
+``rhs_rows(Z, b, ox, ou, ow, P, od)``
+    the same on row b of the engine's scratch: x, u, w at ``Z[b, ox:]``, ``Z[b, ou:]``,
+    ``Z[b, ow:]``, p = ``P[b]``, ẋ into ``Z[b, od:od + n_x]`` (the engine's per-plant kernel
+    writes its body into the integration loop, see :mod:`pendulab.sim._kernel`);
 ``rhs_batch(X, U, W, p, DX)``
-    the same over rows;
+    the rhs over rows;
 ``jac_terms(x, u, a, p, G)``
     G = ∂f/∂z − ∂(M a)/∂z with a = q̈ held fixed, z = (state, input), from which the exact
     linearization follows as ∂q̈/∂z = M⁻¹ G (no finite differences);
@@ -25,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -127,6 +132,26 @@ def _solve_lines(n: int, indent: str) -> list[str]:
     for i in reversed(range(n)):
         acc = " - ".join([f"b_{i}"] + [f"A_{i}_{j} * a_{j}" for j in range(i + 1, n)])
         out.append(f"{indent}a_{i} = ({acc}) / A_{i}_{i}")
+    return out
+
+
+_ROW_ACCESS = (
+    (re.compile(r"\bdx\[(\d+)\]"), r"Z[b, od + \1]"),
+    (re.compile(r"\bx\[(\d+)\]"), r"Z[b, ox + \1]"),
+    (re.compile(r"\bu\[(\d+)\]"), r"Z[b, ou + \1]"),
+    (re.compile(r"\bw\[(\d+)\]"), r"Z[b, ow + \1]"),
+    (re.compile(r"\bp\[(\d+)\]"), r"P[b, \1]"),
+)
+
+
+def _rows_form(lines: Sequence[str]) -> list[str]:
+    """The rhs body reading x, u, w from row b of Z at offsets ox, ou, ow and p from P[b], and
+    writing ẋ to Z[b, od:]."""
+    out = []
+    for line in lines:
+        for pat, rep in _ROW_ACCESS:
+            line = pat.sub(rep, line)
+        out.append(line)
     return out
 
 
@@ -287,17 +312,26 @@ def generate_source(
     _emit(L, tg, [M[i, j] for i in range(n) for j in range(n)] + list(f), "    ")
     for i in range(n):
         L.append(f"    f[{i}] += w[{i}]")
-    L += ["", "", "@njit(cache=True, fastmath=False)", "def rhs(x, u, w, p, dx):"]
-    L += unpack_x + unpack_u + unpack_p
+    rhs_body = list(unpack_x + unpack_u + unpack_p)
     tg = [f"m_{i}_{j}" for i in range(n) for j in range(n)] + [f"f_{i}" for i in range(n)]
-    _emit(L, tg, [M[i, j] for i in range(n) for j in range(n)] + list(f), "    ")
+    _emit(rhs_body, tg, [M[i, j] for i in range(n) for j in range(n)] + list(f), "    ")
     for i in range(n):
-        L.append(f"    f_{i} += w[{i}]")
-    L += _solve_lines(n, "    ")
+        rhs_body.append(f"    f_{i} += w[{i}]")
+    rhs_body += _solve_lines(n, "    ")
     for i in range(n):
         if q_index[i] is not None:
-            L.append(f"    dx[{q_index[i]}] = x[{qd_index[i]}]")
-        L.append(f"    dx[{qd_index[i]}] = a_{i}")
+            rhs_body.append(f"    dx[{q_index[i]}] = x[{qd_index[i]}]")
+        rhs_body.append(f"    dx[{qd_index[i]}] = a_{i}")
+    L += ["", "", "@njit(cache=True, fastmath=False)", "def rhs(x, u, w, p, dx):", *rhs_body]
+    # the engine's form: x, u, w in row b of the kernel's scratch Z at offsets ox, ou, ow, ẋ to
+    # Z[b, od:od + N_X]; the per-plant kernel (pendulab.sim._kernel) writes this body into its loop
+    L += [
+        "",
+        "",
+        "@njit(cache=True, fastmath=False)",
+        "def rhs_rows(Z, b, ox, ou, ow, P, od):",
+        *_rows_form(rhs_body),
+    ]
     L += [
         "",
         "",

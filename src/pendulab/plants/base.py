@@ -50,6 +50,11 @@ class CompiledPlant(NamedTuple):
     ``p`` holds the parameters in the order of ``param_names`` followed by the model's
     parameter-only subexpressions; after changing an entry of ``p[:len(param_names)]`` call
     ``derive(p)`` to refresh the rest.
+
+    ``rhs_rows(Z, b, ox, ou, ow, P, od)`` (optional) is the rhs on row b of the engine's scratch
+    (x at ``Z[b, ox:]``, u at ``Z[b, ou:]``, w at ``Z[b, ow:]``, p = ``P[b]``, ẋ into
+    ``Z[b, od:od + n_x]``), a module-level numba function; the engine's per-plant kernel calls it
+    (without it, the kernel calls ``rhs`` on row views).
     """
 
     rhs: Any
@@ -62,6 +67,7 @@ class CompiledPlant(NamedTuple):
     n_y: int
     n_q: int
     derive: Any = None
+    rhs_rows: Any = None
 
 
 class Plant:
@@ -241,6 +247,7 @@ class _Generated:
         self.module = module
         self.rhs = module.rhs
         self.rhs_batch = module.rhs_batch
+        self.rhs_rows = module.rhs_rows
         self.mass_forcing = module.mass_forcing
         self.jac_terms = module.jac_terms
         self.energy = module.energy
@@ -366,6 +373,7 @@ class LagrangianPlant(Plant):
             n_y=self.n_y,
             n_q=g.n_q,
             derive=g.derived,
+            rhs_rows=g.rhs_rows,
         )
 
     def _as_disturbance(self, w: Any, batch: tuple[int, ...]) -> np.ndarray:

@@ -108,6 +108,39 @@ class Parameters:
                 )
         return dataclasses.replace(self, **changes)
 
+    def check_many(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Validate many sets at once: this set with ``columns[name][i]`` for run i.
+
+        The fields' ranges are checked on whole columns; a class with checks across fields (its
+        own ``__post_init__``) is checked set by set.  Raises ``ParameterError`` naming the first
+        bad run, value and allowed range.
+        """
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        n = 0
+        for name, col in columns.items():
+            if name not in fields:
+                raise UnknownNameError(
+                    f"unknown parameter {name!r} for {type(self).__name__}{did_you_mean(name, list(fields))}"
+                )
+            v = np.asarray(col, dtype=np.float64)
+            n = max(n, v.size)
+            md = fields[name].metadata
+            low, high = md.get("low", -math.inf), md.get("high", math.inf)
+            above = v >= low if md.get("low_inclusive", False) else v > low
+            bad = np.flatnonzero(~(np.isfinite(v) & above & (v <= high)))
+            if bad.size:
+                i = int(bad[0])
+                try:
+                    self.replace(**{name: float(v[i])})
+                except ParameterError as exc:
+                    raise ParameterError(f"run {i}: {exc}") from None
+        if type(self).__post_init__ is not Parameters.__post_init__:
+            for i in range(n):
+                try:
+                    self.replace(**{k: float(np.asarray(c)[i]) for k, c in columns.items()})
+                except ParameterError as exc:
+                    raise ParameterError(f"run {i}: {exc}") from None
+
     # -- views -------------------------------------------------------------------------------------
     def as_dict(self) -> dict[str, float]:
         return {name: getattr(self, name) for name in self.names()}

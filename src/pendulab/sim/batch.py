@@ -96,7 +96,8 @@ def monte_carlo(
     t_final: float,
     seed: int = 0,
     keep_states: bool = False,
-    block: int = 256,
+    block: int = 8,
+    workers: int | None = None,
     progress: bool | None = None,
     **kwargs: Any,
 ) -> BatchResult:
@@ -106,9 +107,15 @@ def monte_carlo(
         hi), ("normal", mean, std), or a callable (rng, n) → values.  Values are validated by the
         plant (``with_params``).  Other keyword arguments are those of :class:`Simulator`;
         pokes and parameter-change events are not supported in a Monte Carlo batch.
-    """
-    from pendulab.sim._kernel import run_batch
+    block : runs advanced in lockstep by one kernel call (their independent arithmetic overlaps
+        in the processor: 8 runs in a block take ~0.6× the time of 8 runs one after the other).
+    workers : threads (the kernel releases the GIL); default one per available core.
 
+    Run i computes exactly what a :class:`Simulator` with its parameters computes (a test checks it
+    bit for bit); its measurement noise comes from the i-th child of ``SeedSequence(seed)``.
+    """
+    if not isinstance(block, int) or block < 1:
+        raise SimulationError(f"block={block!r} must be an integer >= 1")
     if not isinstance(n_runs, int) or n_runs < 1:
         raise SimulationError(f"n_runs={n_runs!r} must be an integer >= 1")
     proto = Simulator(plant, controller, seed=seed, **kwargs)
@@ -125,11 +132,18 @@ def monte_carlo(
         j = names.index(name)
         drawn[name] = _draw(name, dist, float(proto.p[j]), rng, n_runs)
         P[:, j] = drawn[name]
-    for i in range(n_runs):  # the plant validates every drawn set
+    check_many = getattr(getattr(plant, "params", None), "check_many", None)
+    if check_many is not None:  # the parameter class validates all drawn sets at once
         try:
-            plant.with_params(**{k: float(v[i]) for k, v in drawn.items()})
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(f"run {i}: drawn parameters rejected by {plant.name}: {exc}") from None
+            check_many(drawn)
+        except ParameterError as exc:
+            raise ParameterError(f"drawn parameters rejected by {plant.name}: {exc}") from None
+    else:  # any other plant validates every drawn set
+        for i in range(n_runs):
+            try:
+                plant.with_params(**{k: float(v[i]) for k, v in drawn.items()})
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"run {i}: drawn parameters rejected by {plant.name}: {exc}") from None
     derive = getattr(plant.compiled, "derive", None)
     if derive is not None and drawn:  # refresh each run's parameter-only subexpressions
         for i in range(n_runs):
@@ -149,78 +163,28 @@ def monte_carlo(
     nev = np.empty(n_runs, dtype=np.int64)
     peak = np.empty((n_runs, nx))
     bar = _Progress(n_runs, progress)
-    chunk = max(1, min(int(block), n_runs))
-    for b0 in range(0, n_runs, chunk):
-        idx = np.arange(b0, min(n_runs, b0 + chunk))
+    CF, CI = proto._config()
+    widths = (nx, nu, nu, nx, nr, nc)
+
+    def one_block(b0: int) -> int:
+        idx = np.arange(b0, min(n_runs, b0 + block))
         nb = int(idx.size)
-
-        def rep(a: np.ndarray, nb: int = nb) -> np.ndarray:
-            return np.ascontiguousarray(np.repeat(a[None, ...], nb, axis=0))
-
-        x, ist = rep(proto.x), rep(proto.ist)
+        S = np.repeat(proto._S, nb, axis=0)
+        ist = np.repeat(proto._IST, nb, axis=0)
         if n_noise:
-            noise = np.ascontiguousarray(
-                np.stack([np.random.default_rng(run_seeds[i]).standard_normal((n_noise, nx)) for i in idx])
-            )
+            draws = [np.random.default_rng(run_seeds[i]).standard_normal((n_noise, nx)) for i in idx]
+            noise = np.stack(draws)
         else:
             noise = np.zeros((nb, 0, nx))
-        rec = [np.empty((nb, n_rec, w)) for w in (nx, nu, nu, nx, nr, nc)]
+        rec = np.empty((nb, n_rec, sum(widths)))
         ev = np.zeros((nb, proto.max_events, 4))
-        run_batch(
-            proto._rhs,
-            np.ascontiguousarray(P[idx]),
-            x,
-            rep(proto.xc),
-            rep(proto.uh),
-            rep(proto.ym),
-            rep(proto.rs),
-            ist,
-            proto.dt,
-            proto.substeps,
-            proto.m,
-            N,
-            1e-9 * proto.dt,
-            proto.n_q,
-            R.A,
-            R.B,
-            R.C,
-            R.D,
-            R.u_min,
-            R.u_max,
-            R.aw,
-            proto.spec,
-            proto.table,
-            np.zeros((1, 1)),
-            R.n_r,
-            proto.sat,
-            proto.dead,
-            proto.fr_q,
-            proto.fr_v,
-            proto.fr_par,
-            proto.q_step,
-            proto.n_std,
-            noise,
-            rep(proto.dbuf),
-            proto.dly,
-            proto.vf_pos,
-            proto.vf_vel,
-            proto.vf_mat,
-            rep(proto.vf_state),
-            proto.cam_mask,
-            proto.cam_fps,
-            rep(proto.cam_hold),
-            proto.lim_lo,
-            proto.lim_hi,
-            proto.lim_act,
-            rep(proto.lim_in),
-            ev,
-            stride,
-            *rec,
-        )
-        rx = rec[0]
+        P_b = np.ascontiguousarray(P[idx])
+        proto._run(P_b, S, ist, noise, ev, rec, CF, CI, proto.spec, proto.table, np.zeros((1, 1)), N)
+        ox = proto._s_layout["x"][0]
+        x = S[:, ox : ox + nx]
         for j, i in enumerate(idx.tolist()):
             nr_j = min(int(ist[j, 7]), n_rec)
-            seen = np.vstack([rx[j, :nr_j], x[j][None, :]])
+            seen = np.vstack([rec[j, :nr_j, :nx], x[j][None, :]])
             peak[i] = np.abs(seen).max(axis=0)
             if xs_all is not None:
                 xs_all[i, : nr_j + 1] = seen
@@ -229,7 +193,17 @@ def monte_carlo(
         st[idx] = ist[:, 4]
         kend[idx] = ist[:, 0]
         nev[idx] = ist[:, 3]
-        bar.update(int(idx[-1]) + 1)
+        return nb
+
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if not isinstance(workers, int) or workers < 1:
+        raise SimulationError(f"workers={workers!r} must be an integer >= 1")
+    finished = 0
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for got in pool.map(one_block, range(0, n_runs, block)):
+            finished += got
+            bar.update(finished)
     status = np.array(["running", "stopped", "non-finite"])[st]
     return BatchResult(
         params=drawn,

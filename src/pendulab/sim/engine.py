@@ -104,52 +104,33 @@ def sample_ratio(T: float, dt: float) -> int:
     return int(m)
 
 
-_RHS_CACHE: dict[int, Any] = {}
 _NO_EXT = np.zeros((1, 1))  # no user signals: the kernel reads nothing from it
-_ENTRY: list[Any] = []
+_REC_KEYS = ("x", "uc", "ua", "y", "r", "xc")
 
 
-def _kernel_entry() -> Any:
-    """The kernel's compiled entry point, called without the dispatcher's type resolution.
+class _Block:
+    """A named block of a Simulator's packed per-run float state (the kernel's S, one row).
 
-    ``run`` has one explicit signature; going through its dispatcher would type-check its ~55
-    arguments on every 1/60 s chunk of the lab.
+    Reading gives a view (in-place changes reach the kernel); assigning a value of the same shape
+    writes in place, of another shape re-lays S out (a new controller order, a new delay line).
     """
-    if not _ENTRY:
-        from pendulab.sim._kernel import run
 
-        _ENTRY.append(run.overloads[run.signatures[0]].entry_point)  # type: ignore[attr-defined]
-    return _ENTRY[0]
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
 
+    def __get__(self, obj: Any, cls: type | None = None) -> Any:
+        if obj is None:
+            return self
+        o, shape = obj._s_layout[self.name]
+        return obj._S[0, o : o + math.prod(shape)].reshape(shape)
 
-def _rhs_address(dispatcher: Any) -> Any:
-    """The plant's compiled rhs as a function pointer (numba's wrapper address protocol).
-
-    Passing the numba dispatcher itself to the kernel makes numba look its compiled version up
-    on every call (~70 µs); resolving the address once keeps a 1/60 s lab chunk cheap.
-    """
-    got = _RHS_CACHE.get(id(dispatcher))
-    if got is not None and got.dispatcher is dispatcher:
-        return got
-    from numba.core.types import WrapperAddressProtocol
-    from numba.experimental.function_type import _get_wrapper_address
-
-    from pendulab.sim._kernel import RHS_TYPE
-
-    class RhsAddress(WrapperAddressProtocol):  # type: ignore[misc]
-        def __init__(self) -> None:
-            self.dispatcher = dispatcher  # keeps the compiled code alive
-            self._sig = RHS_TYPE.signature
-            self._addr = int(_get_wrapper_address(dispatcher, self._sig))
-
-        def __wrapper_address__(self) -> int:
-            return self._addr
-
-        def signature(self) -> Any:
-            return self._sig
-
-    got = _RHS_CACHE[id(dispatcher)] = RhsAddress()
-    return got
+    def __set__(self, obj: Any, value: Any) -> None:
+        v = np.asarray(value, dtype=np.float64)
+        got = obj.__dict__.get("_s_layout", {}).get(self.name)
+        if got is not None and got[1] == v.shape:
+            obj._S[0, got[0] : got[0] + v.size] = v.reshape(-1)
+        else:
+            obj._relayout(self.name, v)
 
 
 class Simulator:
@@ -169,6 +150,16 @@ class Simulator:
     seed : seed of the measurement noise (recorded in the metadata; None draws one).
     record_stride : record every k-th step.
     """
+
+    # per-run float state, packed in one row for the kernel (blocks named as in _kernel.S_BLOCKS)
+    x = _Block()  # plant state
+    xc = _Block()  # controller state
+    uh = _Block()  # held command of a discrete law
+    ym = _Block()  # last measurement
+    rs = _Block()  # reference at the last sample
+    cam_hold = _Block()  # camera hold
+    vf_state = _Block()  # velocity-filter states (n, 2)
+    dbuf = _Block()  # measurement delay line (delay + 1, n_x)
 
     def __init__(
         self,
@@ -190,9 +181,15 @@ class Simulator:
         self.plant = plant
         self.dt = _check_dt(dt)
         c = plant.compiled
-        self._rhs = _rhs_address(c.rhs)
+        from pendulab.sim._kernel import IST_SIZE, kernel_for
+
+        self._run = kernel_for(c)
         self.n_x, self.n_u, self.n_q = int(c.n_x), int(c.n_u), int(c.n_q)
-        self.p = np.ascontiguousarray(np.array(c.p, dtype=np.float64))
+        self._cfg: tuple[np.ndarray, np.ndarray] | None = None
+        self._s_layout: dict[str, tuple[int, tuple[int, ...]]] = {}
+        self._S = np.zeros((1, 0))
+        self._P = np.array(c.p, dtype=np.float64)[None].copy()
+        self._IST = np.zeros((1, IST_SIZE + self.n_x), dtype=np.int64)
         self.param_names = tuple(c.param_names)
         self.law = OpenLoop() if controller is None else controller
         if not isinstance(self.law, ControlLaw):
@@ -213,14 +210,11 @@ class Simulator:
             raise ShapeError(f"x0 must have {self.n_x} entries {self.sig.state_names}; got shape {x.shape}")
         if not np.all(np.isfinite(x)):
             raise ParameterError(f"x0={x.tolist()} must be finite")
-        self.x = np.ascontiguousarray(x)
+        self.x = x
         self.xc = np.zeros(self.R.n_c)
         self.uh = np.zeros(self.n_u)
-        self.ym = np.ascontiguousarray(x.copy())
+        self.ym = x
         self.rs = np.zeros(self.R.n_r)
-        from pendulab.sim._kernel import IST_SIZE
-
-        self.ist = np.zeros(IST_SIZE, dtype=np.int64)
         self.ist[2] = -1  # no camera frame yet
         # -- signals, disturbances -----------------------------------------------------------------
         self._forces: list[tuple[int, sg.Signal]] = []
@@ -238,16 +232,108 @@ class Simulator:
         self._limits = list(limits)
         self._limit_arrays()
         self.max_events = int(max_events)
-        self.ev = np.zeros((self.max_events, 4))
+        self._EV = np.zeros((1, self.max_events, 4))
         if seed is None:
             seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         self.substeps = self._substeps(substeps)
+        self._cfg = None
         self.metadata = dict(metadata or {})
         self._rec: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "uc", "ua", "y", "r", "xc", "k")}
         self._p_log: list[tuple[float, str, float]] = []
         self._check_initial_limits()
+
+    # -- packed state ---------------------------------------------------------------------------
+    @property
+    def p(self) -> np.ndarray:
+        """Plant parameter vector (with the derived subexpressions); a view, change it in place."""
+        return self._P[0]
+
+    @property
+    def ist(self) -> np.ndarray:
+        """The kernel's integer state (layout ``_kernel.IST_*``)."""
+        return self._IST[0, :8]
+
+    @property
+    def lim_in(self) -> np.ndarray:
+        """1 while a state is beyond its limit (so that crossing it again is a new event)."""
+        return self._IST[0, 8:]
+
+    @lim_in.setter
+    def lim_in(self, value: np.ndarray) -> None:
+        self._IST[0, 8:] = value
+
+    @property
+    def ev(self) -> np.ndarray:
+        """Event buffer (max_events, 4): t, index, kind, value."""
+        return self._EV[0]
+
+    def _relayout(self, name: str, value: np.ndarray) -> None:
+        """Rebuild S with block ``name`` set to ``value`` (a new size), keeping the other blocks."""
+        from pendulab.sim._kernel import S_BLOCKS
+
+        blocks = {k: getattr(self, k).copy() for k in self._s_layout}
+        blocks[name] = value
+        layout, pos = {}, 0
+        for k in S_BLOCKS:
+            if k in blocks:
+                layout[k] = (pos, tuple(blocks[k].shape))
+                pos += blocks[k].size
+        self._S = np.zeros((1, pos))
+        self._s_layout = layout
+        for k, v in blocks.items():
+            o = layout[k][0]
+            self._S[0, o : o + v.size] = v.reshape(-1)
+        self._cfg = None
+
+    def _config(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel's shared floats and ints (CF, CI), packed again after any set-up change."""
+        if self._cfg is None:
+            from pendulab.sim._kernel import pack_config
+
+            R = self.R
+            sizes = {
+                "nx": self.n_x,
+                "nc": R.n_c,
+                "nu": self.n_u,
+                "nr": R.n_r,
+                "nq": self.n_q,
+                "m": self.m,
+                "n_sub": self.substeps,
+                "stride": self.stride,
+                "dly": self.dly,
+                "nvf": int(self.vf_pos.size),
+                "nf": int(self.fr_q.size),
+            }
+            floats = {
+                "Ac": R.A,
+                "Bc": R.B,
+                "Cc": R.C,
+                "Dc": R.D,
+                "ulo": R.u_min,
+                "uhi": R.u_max,
+                "aw": R.aw,
+                "sat": self.sat,
+                "dead": self.dead,
+                "q_step": self.q_step,
+                "n_std": self.n_std,
+                "vf_mat": self.vf_mat,
+                "cam_mask": self.cam_mask,
+                "lim_lo": self.lim_lo,
+                "lim_hi": self.lim_hi,
+                "fr_par": self.fr_par,
+            }
+            ints = {
+                "fr_q": self.fr_q,
+                "fr_v": self.fr_v,
+                "vf_pos": self.vf_pos,
+                "vf_vel": self.vf_vel,
+                "lim_act": self.lim_act,
+            }
+            offsets = {k: o for k, (o, _) in self._s_layout.items()}
+            self._cfg = pack_config(sizes, offsets, floats, ints, self.dt, _TOL * self.dt, self.cam_fps)
+        return self._cfg
 
     # -- set-up helpers ---------------------------------------------------------------------------
     def _step_at(self, t: float) -> int:
@@ -261,6 +347,7 @@ class Simulator:
             m = 0
         old = getattr(self, "R", None)
         self.R, self.m = R, m
+        self._cfg = None
         self._rev = self.law.revision
         if old is not None:
             if R.n_r != old.n_r:
@@ -286,6 +373,7 @@ class Simulator:
         self._reference = reference
 
     def _nonideal_arrays(self) -> None:
+        self._cfg = None
         ni, n_u, n_x = self.nonideal, self.n_u, self.n_x
         if ni.measures and not self.R.discrete:
             raise SimulationError(
@@ -311,7 +399,7 @@ class Simulator:
         self.fr_q = np.array(fq, dtype=np.int64)
         self.fr_v = np.array(fv, dtype=np.int64)
         self.fr_par = np.array(fp, dtype=np.float64).reshape(-1, 3)
-        self._no_noise = np.zeros((0, n_x))
+        self._no_noise = np.zeros((1, 0, n_x))
         self.q_step = np.zeros(n_x)
         if ni.quantization is not None:
             for k, v_ in ni.quantization.steps.items():
@@ -390,6 +478,7 @@ class Simulator:
         return float(f.v_window)
 
     def _limit_arrays(self) -> None:
+        self._cfg = None
         self.lim_lo = np.full(self.n_x, -np.inf)
         self.lim_hi = np.full(self.n_x, np.inf)
         self.lim_act = np.zeros(self.n_x, dtype=np.int64)
@@ -533,92 +622,38 @@ class Simulator:
         return ext
 
     def _chunk(self, n: int) -> int:
-        run = _kernel_entry()
         if self.law.revision != self._rev:
             self._realize()
+        CF, CI = self._cfg or self._config()
         k0 = self.k
         R = self.R
         if R.discrete and self._noisy:
-            noise = self.rng.standard_normal((_count_multiples(k0, n, self.m), self.n_x))
+            noise = self.rng.standard_normal((1, _count_multiples(k0, n, self.m), self.n_x))
         else:
             noise = self._no_noise
         n_rec = _count_multiples(k0, n, self.stride)
-        rx = np.empty((n_rec, self.n_x))
-        ruc = np.empty((n_rec, self.n_u))
-        rua = np.empty((n_rec, self.n_u))
-        ry = np.empty((n_rec, self.n_x))
-        rr = np.empty((n_rec, R.n_r))
-        rxc = np.empty((n_rec, R.n_c))
-        self.ist[6] = 0
-        self.ist[7] = 0
-        got = run(
-            self._rhs,
-            self.p,
-            self.x,
-            self.xc,
-            self.uh,
-            self.ym,
-            self.rs,
-            self.ist,
-            self.dt,
-            self.substeps,
-            self.m,
-            n,
-            _TOL * self.dt,
-            self.n_q,
-            R.A,
-            R.B,
-            R.C,
-            R.D,
-            R.u_min,
-            R.u_max,
-            R.aw,
-            self.spec,
-            self.table,
-            self._ext(k0, n),
-            R.n_r,
-            self.sat,
-            self.dead,
-            self.fr_q,
-            self.fr_v,
-            self.fr_par,
-            self.q_step,
-            self.n_std,
-            noise,
-            self.dbuf,
-            self.dly,
-            self.vf_pos,
-            self.vf_vel,
-            self.vf_mat,
-            self.vf_state,
-            self.cam_mask,
-            self.cam_fps,
-            self.cam_hold,
-            self.lim_lo,
-            self.lim_hi,
-            self.lim_act,
-            self.lim_in,
-            self.ev,
-            self.stride,
-            rx,
-            ruc,
-            rua,
-            ry,
-            rr,
-            rxc,
+        widths = (self.n_x, self.n_u, self.n_u, self.n_x, R.n_r, R.n_c)
+        rec = np.empty((1, n_rec, sum(widths)))
+        ist = self._IST
+        ist[0, 6] = 0
+        ist[0, 7] = 0
+        got = self._run(
+            self._P, self._S, ist, noise, self._EV, rec, CF, CI, self.spec, self.table, self._ext(k0, n), n
         )
-        nr = int(self.ist[7])
+        nr = int(ist[0, 7])
         if nr:
             if self.stride == 1:
                 ks = np.arange(k0, k0 + nr)
             else:
                 ks = np.arange(k0, k0 + got)
                 ks = ks[ks % self.stride == 0][:nr]
-            rec = self._rec
-            whole = nr == n_rec
-            for key, arr in (("x", rx), ("uc", ruc), ("ua", rua), ("y", ry), ("r", rr), ("xc", rxc)):
-                rec[key].append(arr if whole else arr[:nr])
-            rec["k"].append(ks)
+            recd = self._rec
+            rows = rec[0] if nr == n_rec else rec[0, :nr]
+            c = 0
+            for key, w in zip(_REC_KEYS, widths):
+                recd[key].append(rows[:, c : c + w])
+                c += w
+            recd["k"].append(ks)
         return int(got)
 
     # -- results --------------------------------------------------------------------------------
