@@ -28,11 +28,10 @@ loop, or drives a callback in its own dispatcher thread.
 
 :class:`LabRun` is the unpaced core used by both the session and the offline replay.
 
-Engine extensions.  The lab needs a few operations the engine does not (yet) expose: taking the
-recorded rows out of a running :class:`Simulator` (so that memory stays bounded over a long
-session), switching non-idealities and limits, adding a force, and a snapshot/restore of the
-simulator state (used to stop exactly at the sample where a saturation count trips).  They are the
-``_engine_*`` functions below, kept together so they can move into :mod:`pendulab.sim.engine`.
+The lab drives a :class:`Simulator` through its live-change API: ``take_rows``/``take_events``
+after every chunk (memory stays bounded over a long session), ``set_nonideal``, ``set_limits``,
+``set_forces``, and ``snapshot``/``restore`` (to stop exactly at the sample where a saturation
+count trips).
 """
 
 from __future__ import annotations
@@ -45,7 +44,7 @@ import math
 import queue
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -57,7 +56,7 @@ from pendulab.lab import actions as act
 from pendulab.lab.store import Layout, RunStore, RunWriter
 from pendulab.lab.supervisor import SaturationCounter, Supervisor, check_mode
 from pendulab.sim import signals as sg
-from pendulab.sim.engine import OpenLoop, Simulator, sample_ratio
+from pendulab.sim.engine import REC_KEYS, OpenLoop, Simulator, sample_ratio
 from pendulab.sim.events import Event
 from pendulab.sim.nonideal import NonIdealities
 from pendulab.sim.trajectory import Trajectory
@@ -278,112 +277,6 @@ class LabScenario:
             "substeps": self.substeps,
             "supervisor": self.sup.describe(),
         }
-
-
-# -- engine extensions (see the module docstring) ----------------------------------------------------
-_ROW_KEYS = ("x", "uc", "ua", "y", "r", "xc")
-
-
-def _engine_take_rows(sim: Simulator) -> dict[str, np.ndarray] | None:
-    """Remove and return the rows the simulator recorded since the last call (None if none)."""
-    rec = sim._rec
-    if not rec["k"]:
-        return None
-    out = {
-        key: (rec[key][0] if len(rec[key]) == 1 else np.concatenate(rec[key])) for key in (*_ROW_KEYS, "k")
-    }
-    for v in rec.values():
-        v.clear()
-    return out
-
-
-def _engine_take_events(sim: Simulator) -> tuple[list[Event], int]:
-    """Remove and return the events recorded since the last call, and how many did not fit."""
-    n = int(sim.ist[3])
-    if n == 0:
-        return [], 0
-    evs = sim.events()
-    sim.ist[3] = 0
-    return evs, max(0, n - sim.max_events)
-
-
-# not copied: objects a chunk does not mutate, and the event buffer, which the lab empties before
-# every chunk (so a restored run rewrites it from index 0)
-_SNAP_SKIP = ("plant", "law", "sig", "nonideal", "metadata", "_rhs", "ev")
-
-
-def _engine_snapshot(sim: Simulator) -> dict[str, Any]:
-    """Everything a Simulator changes while it advances, copied."""
-    snap: dict[str, Any] = {}
-    for k, v in vars(sim).items():
-        if k in _SNAP_SKIP:
-            continue
-        if isinstance(v, np.ndarray):
-            snap[k] = v.copy()
-        elif isinstance(v, dict):
-            snap[k] = {kk: list(vv) if isinstance(vv, list) else vv for kk, vv in v.items()}
-        elif isinstance(v, list):
-            snap[k] = list(v)
-        elif isinstance(v, np.random.Generator):
-            snap[k] = (v, copy.deepcopy(v.bit_generator.state))
-        else:
-            snap[k] = v
-    return snap
-
-
-def _engine_restore(sim: Simulator, snap: Mapping[str, Any]) -> None:
-    for k, v in snap.items():
-        if isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], np.random.Generator):
-            v[0].bit_generator.state = copy.deepcopy(v[1])
-            setattr(sim, k, v[0])
-        elif isinstance(v, np.ndarray):
-            setattr(sim, k, v.copy())
-        elif isinstance(v, dict):
-            setattr(sim, k, {kk: list(vv) if isinstance(vv, list) else vv for kk, vv in v.items()})
-        elif isinstance(v, list):
-            setattr(sim, k, list(v))
-        else:
-            setattr(sim, k, v)
-
-
-def _engine_set_nonideal(sim: Simulator, ni: NonIdealities) -> None:
-    """Switch the non-idealities of a running simulator, keeping the measurement chain's memory.
-
-    A delay line, velocity filter or camera hold that stays configured keeps its state; one that is
-    switched on starts from the current measurement (no kick from a zero-filled buffer).
-    """
-    old = sim.nonideal
-    keep = {k: getattr(sim, k).copy() for k in ("dbuf", "vf_state", "cam_hold")}
-    vf_init = int(sim.ist[5])
-    sim.nonideal = ni
-    sim._nonideal_arrays()
-    if ni.delay == old.delay:
-        sim.dbuf = keep["dbuf"]
-    else:
-        sim.dbuf[:] = sim.ym[None, :]
-    if ni.velocity_filter == old.velocity_filter:
-        sim.vf_state = keep["vf_state"]
-        sim.ist[5] = vf_init
-    else:
-        sim.ist[5] = 0  # the filter starts in steady state on the current position
-    if ni.camera == old.camera:
-        sim.cam_hold = keep["cam_hold"]
-    else:
-        sim.cam_hold = sim.x.copy()
-
-
-def _engine_set_limits(sim: Simulator, limits: Sequence[Any]) -> None:
-    """Replace the state limits; a state outside a new "stop" limit stops the run at the next step."""
-    sim._limits = list(limits)
-    sim._limit_arrays()
-
-
-def _engine_forces(sim: Simulator) -> list[tuple[int, sg.Signal]]:
-    return sim._forces
-
-
-def _engine_reencode(sim: Simulator) -> None:
-    sim.set_reference(sim._reference)
 
 
 # -- the controller wrapper --------------------------------------------------------------------------
@@ -790,7 +683,7 @@ class LabRun(_Checks):
 
     def add_pulse(self, coordinate: str, amplitude: float, t0: float, t1: float) -> None:
         q = self.coordinate_index(coordinate, "pulse")
-        forces = _engine_forces(self.sim)
+        forces = list(self.sim.forces)
         # pulses that are over contribute exactly 0.0 from now on: drop them to keep the loop short
         for item, end in list(self._pulses):
             if end <= self.t:
@@ -799,7 +692,7 @@ class LabRun(_Checks):
         item = (q, sg.pulse(amplitude, t0, t1))
         forces.append(item)
         self._pulses.append((item, t1))
-        _engine_reencode(self.sim)
+        self.sim.set_forces(forces)
 
     def set_parameter(self, name: str, value: float) -> None:
         self.check_parameter(name, value)
@@ -810,11 +703,11 @@ class LabRun(_Checks):
         self.check_nonideal(which, on)
         for n in self.nonideal_configured if which == "all" else (which,):
             self.nonideal_on[n] = bool(on)
-        _engine_set_nonideal(self.sim, self._effective_nonideal())
+        self.sim.set_nonideal(self._effective_nonideal())
 
     def set_supervisor_mode(self, mode: str) -> None:
         self.mode = check_mode(mode)
-        _engine_set_limits(self.sim, self.supervisor.engine_limits(self.mode))
+        self.sim.set_limits(self.supervisor.engine_limits(self.mode))
 
     # -- scheduling -------------------------------------------------------------------------------
     def schedule(self, action: act.Action, step: int, ticket: Ticket | None = None) -> None:
@@ -881,16 +774,16 @@ class LabRun(_Checks):
     def _advance(self, n: int) -> None:
         sim = self.sim
         rewind = self.sat.input_limit is not None and self.sat.input_limit.max_saturated is not None
-        snap = _engine_snapshot(sim) if rewind and self.mode == "trip" else None
+        snap = sim.snapshot() if rewind and self.mode == "trip" else None
         sim.advance(n)
-        rows = _engine_take_rows(sim)
+        rows = sim.take_rows()
         trip_row = None if rows is None else self.sat.trip_row(rows["uc"], self.mode)
         if trip_row is not None and snap is not None:
             # stop exactly after the sample that reached the count: re-run the chunk up to it
-            _engine_restore(sim, snap)
+            sim.restore(snap)
             sim.advance(trip_row + 1)
-            rows = _engine_take_rows(sim)
-        evs, lost = _engine_take_events(sim)
+            rows = sim.take_rows()
+        evs, lost = sim.take_events()
         if rows is not None:
             self.sat.add(rows["uc"])
             self._emit(rows)
@@ -915,7 +808,7 @@ class LabRun(_Checks):
 
     def _emit(self, rows: Mapping[str, np.ndarray]) -> None:
         t = rows["k"] * self.dt
-        mat = np.hstack([t[:, None], *(rows[k] for k in _ROW_KEYS)])
+        mat = np.hstack([t[:, None], *(rows[k] for k in REC_KEYS)])
         self.last_row = mat[-1].copy()
         if self.writer is not None:
             self.writer.append(mat)

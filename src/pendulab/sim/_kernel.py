@@ -50,7 +50,7 @@ EV_MARK, EV_STOP, EV_NONFINITE = 1, 2, 3
 # every block in S, CF and CI), and the encoded signals.  :func:`pack_config` builds CF and CI.
 
 #: blocks of S (per run, persistent), in order
-S_BLOCKS = ("x", "xc", "uh", "ym", "rs", "cam_hold", "vf_state", "dbuf")
+S_BLOCKS = ("x", "xc", "uh", "ym", "rs", "cam_hold", "vf_state", "dbuf", "peak")
 #: arrays packed into CF after its header (dt, tol, cam_fps), in order
 CF_ARRAYS = (
     "Ac",  # law: xc' = Ac xc + Bc [r; y], u = Cc xc + Dc [r; y] (row-major)
@@ -79,11 +79,13 @@ CI_HEADER = (
     *(f"f_{n}" for n in CF_ARRAYS),
     *(f"i_{n}" for n in CI_ARRAYS),
 )
-(C_NX, C_NC, C_NU, C_NR, C_NQ, C_M, C_NSUB, C_STRIDE, C_DLY, C_NVF, C_NF) = range(11)
-(S_X, S_XC, S_UH, S_YM, S_RS, S_CAM, S_VF, S_DB) = range(11, 19)
-(F_AC, F_BC, F_CC, F_DC, F_ULO, F_UHI, F_AW, F_SAT, F_DEAD, F_QS, F_NSTD) = range(19, 30)
-(F_VF, F_CAM, F_LLO, F_LHI, F_FR) = range(30, 35)
-(I_FRQ, I_FRV, I_VFP, I_VFV, I_LACT) = range(35, 40)
+# positions in CI (module constants: numba compiles them in)
+_AT = {name: i for i, name in enumerate(CI_HEADER)}
+(C_NX, C_NC, C_NU, C_NR, C_NQ, C_M, C_NSUB, C_STRIDE, C_DLY, C_NVF, C_NF) = (_AT[n] for n in CI_SIZES)
+(S_X, S_XC, S_UH, S_YM, S_RS, S_CAM, S_VF, S_DB, S_PEAK) = (_AT[f"s_{n}"] for n in S_BLOCKS)
+(F_AC, F_BC, F_CC, F_DC, F_ULO, F_UHI, F_AW, F_SAT) = (_AT[f"f_{n}"] for n in CF_ARRAYS[:8])
+(F_DEAD, F_QS, F_NSTD, F_VF, F_CAM, F_LLO, F_LHI, F_FR) = (_AT[f"f_{n}"] for n in CF_ARRAYS[8:])
+(I_FRQ, I_FRV, I_VFP, I_VFV, I_LACT) = (_AT[f"i_{n}"] for n in CI_ARRAYS)
 CF_HEADER = ("dt", "tol", "cam_fps")
 #: record columns: x, commanded u, applied u, measured y, r, controller state
 REC_BLOCKS = ("x", "uc", "ua", "y", "r", "xc")
@@ -337,7 +339,7 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
     nx, nc, nu, nr, nq = CI[C_NX], CI[C_NC], CI[C_NU], CI[C_NR], CI[C_NQ]
     m, n_sub, stride, dly, nvf, nf = CI[C_M], CI[C_NSUB], CI[C_STRIDE], CI[C_DLY], CI[C_NVF], CI[C_NF]
     s_x, s_xc, s_uh, s_ym, s_rs = CI[S_X], CI[S_XC], CI[S_UH], CI[S_YM], CI[S_RS]
-    s_cam, s_vf, s_db = CI[S_CAM], CI[S_VF], CI[S_DB]
+    s_cam, s_vf, s_db, s_peak = CI[S_CAM], CI[S_VF], CI[S_DB], CI[S_PEAK]
     f_ac, f_bc, f_cc, f_dc = CI[F_AC], CI[F_BC], CI[F_CC], CI[F_DC]
     f_ulo, f_uhi, f_aw, f_sat, f_dead = CI[F_ULO], CI[F_UHI], CI[F_AW], CI[F_SAT], CI[F_DEAD]
     f_qs, f_nstd, f_vf, f_cam, f_llo, f_lhi = CI[F_QS], CI[F_NSTD], CI[F_VF], CI[F_CAM], CI[F_LLO], CI[F_LHI]
@@ -683,6 +685,11 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
                 IST[b, IST_NEV] = ne + 1
                 IST[b, IST_STATUS] = STATUS_NONFINITE
                 continue
+            # the largest |x_i| so far (every step, recorded or not: a batch needs no records)
+            for i in range(nx):
+                v = abs(S[b, s_x + i])
+                if v > S[b, s_peak + i]:
+                    S[b, s_peak + i] = v
             # record the step's start values (x_k, inputs in effect over [t_k, t_k+1))
             if kg % stride == 0:
                 r = IST[b, IST_NREC]
@@ -781,7 +788,7 @@ def _rhs_rows(Z, b, ox, ou, ow, P, od):
 _RHS_PARAMS = ["Z", "b", "ox", "ou", "ow", "P", "od"]
 _SIZES_LINE = "    nx, nc, nu, nr, nq = CI[C_NX], CI[C_NC], CI[C_NU], CI[C_NR], CI[C_NQ]"
 _CALL = re.compile(r"^(\s*)rhs_rows\(Z, b, z_xt, z_u, z_w, P, o_out\)\s*$", re.M)
-_KERNELS: dict[tuple[str, str], Any] = {}
+_KERNELS: dict[tuple[str, str, bool], Any] = {}
 
 
 def _pasted_source(fn: Any, module: str, key: str, dims: tuple[int, int, int]) -> str | None:
@@ -839,17 +846,18 @@ def _pasted_source(fn: Any, module: str, key: str, dims: tuple[int, int, int]) -
     return head + adv_src
 
 
-def kernel_for(compiled: Any) -> Any:
+def kernel_for(compiled: Any, *, paste: bool = True) -> Any:
     """The compiled ``run`` of the kernel specialized to a plant (a ``CompiledPlant``).
 
-    The plant's ``rhs_rows`` is written into the loop when its source allows, else called; a plant
-    without ``rhs_rows`` has its ``rhs`` called on row views.  Both must be module-level numba
-    functions.  The module is generated into the code cache on first use, keyed by this file's
-    source, so a change of the kernel compiles anew (~10-20 s once per plant; ~0.1 s to load).
+    The plant's ``rhs_rows`` is written into the loop when its source allows (and ``paste``), else
+    called; a plant without ``rhs_rows`` has its ``rhs`` called on row views.  Both must be
+    module-level numba functions.  The module is generated into the code cache on first use, keyed
+    by this file's source, so a change of the kernel compiles anew (~10-20 s once per plant; ~0.1 s
+    to load from the cache).
     """
     fn = compiled.rhs_rows if getattr(compiled, "rhs_rows", None) is not None else compiled.rhs
     module, name = fn.__module__, fn.__name__
-    got = _KERNELS.get((module, name))
+    got = _KERNELS.get((module, name, paste))
     if got is not None:
         return got
     from pendulab.mechanics import codegen
@@ -857,9 +865,10 @@ def kernel_for(compiled: Any) -> Any:
     if sys.modules.get(module) is None or getattr(sys.modules[module], name, None) is not fn:
         raise TypeError(f"the plant's {name} must be a module-level numba function (found in {module!r})")
     here = Path(__file__).read_text()
-    key = hashlib.sha256(f"{here}\0{module}\0{name}\0{nb.__version__}".encode()).hexdigest()[:16]
+    key = hashlib.sha256(f"{here}\0{module}\0{name}\0{paste}\0{nb.__version__}".encode()).hexdigest()[:16]
     dims = (int(compiled.n_x), int(compiled.n_u), int(compiled.n_q))
-    src = _pasted_source(fn, module, key, dims) if fn is getattr(compiled, "rhs_rows", None) else None
+    rows_fn = fn is getattr(compiled, "rhs_rows", None)
+    src = _pasted_source(fn, module, key, dims) if rows_fn and paste else None
     if src is None:
         if fn is getattr(compiled, "rhs_rows", None):
             rows = _ROWS_ALIAS
@@ -883,5 +892,5 @@ def kernel_for(compiled: Any) -> Any:
             setattr(config, "LOOP_VECTORIZE", vectorize)  # noqa: B010
     run = mod.run
     entry = run.overloads[run.signatures[0]].entry_point
-    _KERNELS[(module, name)] = entry
+    _KERNELS[(module, name, paste)] = entry
     return entry

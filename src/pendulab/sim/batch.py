@@ -176,19 +176,20 @@ def monte_carlo(
             noise = np.stack(draws)
         else:
             noise = np.zeros((nb, 0, nx))
-        rec = np.empty((nb, n_rec, sum(widths)))
+        rec = np.empty((nb, n_rec if keep_states else 0, sum(widths)))  # rows only when kept
         ev = np.zeros((nb, proto.max_events, 4))
         P_b = np.ascontiguousarray(P[idx])
         proto._run(P_b, S, ist, noise, ev, rec, CF, CI, proto.spec, proto.table, np.zeros((1, 1)), N)
         ox = proto._s_layout["x"][0]
+        op = proto._s_layout["peak"][0]
         x = S[:, ox : ox + nx]
-        for j, i in enumerate(idx.tolist()):
-            nr_j = min(int(ist[j, 7]), n_rec)
-            seen = np.vstack([rec[j, :nr_j, :nx], x[j][None, :]])
-            peak[i] = np.abs(seen).max(axis=0)
-            if xs_all is not None:
-                xs_all[i, : nr_j + 1] = seen
-                xs_all[i, nr_j + 1 :] = np.nan  # after a stop: no samples (marked by status)
+        peak[idx] = S[:, op : op + nx]  # max |x_i| over every step, computed by the kernel
+        if xs_all is not None:
+            n_seen = np.minimum(ist[:, 7], n_rec)  # a run that stopped early recorded fewer rows
+            recorded = np.arange(n_rec)[None, :] < n_seen[:, None]
+            xs_all[idx, :n_rec] = np.where(recorded[:, :, None], rec[:, :, :nx], np.nan)
+            xs_all[idx, n_rec] = np.nan
+            xs_all[idx, n_seen] = x  # the state reached, after the last recorded row (nan after it)
         xf[idx] = x
         st[idx] = ist[:, 4]
         kend[idx] = ist[:, 0]

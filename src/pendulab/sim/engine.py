@@ -22,6 +22,7 @@ friction or the measurement-side non-idealities (it raises instead).
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -105,7 +106,8 @@ def sample_ratio(T: float, dt: float) -> int:
 
 
 _NO_EXT = np.zeros((1, 1))  # no user signals: the kernel reads nothing from it
-_REC_KEYS = ("x", "uc", "ua", "y", "r", "xc")
+#: columns of the recorded rows (Simulator.take_rows)
+REC_KEYS = ("x", "uc", "ua", "y", "r", "xc")
 
 
 class _Block:
@@ -160,6 +162,7 @@ class Simulator:
     cam_hold = _Block()  # camera hold
     vf_state = _Block()  # velocity-filter states (n, 2)
     dbuf = _Block()  # measurement delay line (delay + 1, n_x)
+    peak = _Block()  # largest |x_i| reached so far
 
     def __init__(
         self,
@@ -214,6 +217,7 @@ class Simulator:
         self.xc = np.zeros(self.R.n_c)
         self.uh = np.zeros(self.n_u)
         self.ym = x
+        self.peak = np.abs(x)
         self.rs = np.zeros(self.R.n_r)
         self.ist[2] = -1  # no camera frame yet
         # -- signals, disturbances -----------------------------------------------------------------
@@ -240,7 +244,8 @@ class Simulator:
         self.substeps = self._substeps(substeps)
         self._cfg = None
         self.metadata = dict(metadata or {})
-        self._rec: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "uc", "ua", "y", "r", "xc", "k")}
+        # recorded rows, one block per chunk: (step indices, rows with the columns REC_KEYS)
+        self._rec: list[tuple[np.ndarray, np.ndarray]] = []
         self._p_log: list[tuple[float, str, float]] = []
         self._check_initial_limits()
 
@@ -558,6 +563,90 @@ class Simulator:
             raise ParameterError(f"poke delta_v={delta_v!r} must be finite")
         self.x[int(i)] += dv
 
+    def set_nonideal(self, nonideal: NonIdealities) -> None:
+        """Switch the non-idealities of a running simulator, keeping the measurement chain's memory.
+
+        A delay line, velocity filter or camera hold that stays configured keeps its state; one that
+        is switched on starts from the current measurement (no kick from a zero-filled buffer).
+        """
+        if not isinstance(nonideal, NonIdealities):
+            raise SimulationError("nonideal must be a pendulab.sim.nonideal.NonIdealities")
+        old = self.nonideal
+        keep = {k: getattr(self, k).copy() for k in ("dbuf", "vf_state", "cam_hold")}
+        vf_init = int(self.ist[5])
+        self.nonideal = nonideal
+        self._nonideal_arrays()
+        if nonideal.delay == old.delay:
+            self.dbuf = keep["dbuf"]
+        else:
+            self.dbuf = np.broadcast_to(self.ym, self.dbuf.shape)
+        if nonideal.velocity_filter == old.velocity_filter:
+            self.vf_state = keep["vf_state"]
+            self.ist[5] = vf_init
+        else:
+            self.ist[5] = 0  # the filter starts in steady state on the current position
+        if nonideal.camera == old.camera:
+            self.cam_hold = keep["cam_hold"]
+        else:
+            self.cam_hold = self.x.copy()
+
+    def set_limits(self, limits: Sequence[Limit]) -> None:
+        """Replace the state limits; a state outside a new "stop" limit stops the run at the next step."""
+        self._limits = list(limits)
+        self._limit_arrays()
+
+    @property
+    def forces(self) -> tuple[tuple[int, sg.Signal], ...]:
+        """The generalized forces acting on the plant: (coordinate index, signal) pairs."""
+        return tuple(self._forces)
+
+    def set_forces(self, forces: Sequence[tuple[int, sg.Signal]]) -> None:
+        """Replace the generalized forces (from the next step on)."""
+        checked = []
+        for q, sig_ in forces:
+            if not isinstance(sig_, sg.Signal):
+                raise SimulationError(f"force on coordinate {q!r} must be a Signal; got {sig_!r}")
+            checked.append((_resolve_coordinate(self.plant, q, "force"), sig_))
+        self._forces = checked
+        self.set_reference(self._reference)
+
+    # not copied: what a chunk does not change (the plant, law, signature, configuration objects,
+    # the compiled kernel)
+    _SNAP_SKIP = frozenset({"plant", "law", "sig", "nonideal", "metadata", "_run"})
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything the simulator changes while it advances, copied (see :meth:`restore`)."""
+        snap: dict[str, Any] = {}
+        for k, v in vars(self).items():
+            if k in self._SNAP_SKIP:
+                continue
+            if isinstance(v, np.ndarray):
+                snap[k] = v.copy()
+            elif isinstance(v, dict):
+                snap[k] = dict(v)
+            elif isinstance(v, list):
+                snap[k] = list(v)
+            elif isinstance(v, np.random.Generator):
+                snap[k] = (v, copy.deepcopy(v.bit_generator.state))
+            else:
+                snap[k] = v
+        return snap
+
+    def restore(self, snap: dict[str, Any]) -> None:
+        """Return to a :meth:`snapshot` (the snapshot stays valid: it can be restored again)."""
+        for k, v in snap.items():
+            if isinstance(v, tuple) and len(v) == 2 and isinstance(v[0], np.random.Generator):
+                v[0].bit_generator.state = copy.deepcopy(v[1])
+                self.__dict__[k] = v[0]
+            elif isinstance(v, np.ndarray):
+                self.__dict__[k] = v.copy()
+            elif isinstance(v, dict):
+                self.__dict__[k] = dict(v)
+            elif isinstance(v, list):
+                self.__dict__[k] = list(v)
+            else:
+                self.__dict__[k] = v
+
     # -- running --------------------------------------------------------------------------------
     @property
     def k(self) -> int:
@@ -647,16 +736,56 @@ class Simulator:
             else:
                 ks = np.arange(k0, k0 + got)
                 ks = ks[ks % self.stride == 0][:nr]
-            recd = self._rec
-            rows = rec[0] if nr == n_rec else rec[0, :nr]
-            c = 0
-            for key, w in zip(_REC_KEYS, widths):
-                recd[key].append(rows[:, c : c + w])
-                c += w
-            recd["k"].append(ks)
+            self._rec.append((ks, rec[0] if nr == n_rec else rec[0, :nr]))
         return int(got)
 
     # -- results --------------------------------------------------------------------------------
+    def _widths(self) -> tuple[int, ...]:
+        return (self.n_x, self.n_u, self.n_u, self.n_x, self.R.n_r, self.R.n_c)
+
+    def _columns(self, blocks: Sequence[tuple[np.ndarray, np.ndarray]]) -> dict[str, np.ndarray]:
+        """Recorded blocks as named columns (x, uc, ua, y, r, xc) and step indices k."""
+        widths = self._widths()
+        if len(blocks) == 1:
+            ks, rows = blocks[0]
+        elif blocks:
+            ks = np.concatenate([b[0] for b in blocks])
+            rows = np.concatenate([b[1] for b in blocks])
+        else:
+            ks, rows = np.empty(0, dtype=np.int64), np.empty((0, sum(widths)))
+        if rows.shape[1] != sum(widths):
+            raise SimulationError(
+                "the controller's state size changed during the run; its rows cannot be joined "
+                "(take the rows before the change with take_rows())"
+            )
+        out, c = {"k": ks}, 0
+        for key, w in zip(REC_KEYS, widths):
+            out[key] = rows[:, c : c + w]
+            c += w
+        return out
+
+    def take_rows(self) -> dict[str, np.ndarray] | None:
+        """Remove and return the rows recorded since the last call (None if there are none).
+
+        Keys x, uc, ua, y, r, xc (one row per recorded step, values at the step's start) and k
+        (step index).  A long run (the lab) calls this after every chunk so memory stays bounded;
+        :meth:`trajectory` then holds only what was recorded after the last call.
+        """
+        if not self._rec:
+            return None
+        out = self._columns(self._rec)
+        self._rec = []
+        return out
+
+    def take_events(self) -> tuple[list[Event], int]:
+        """Remove and return the events recorded since the last call, and how many did not fit."""
+        n = int(self.ist[3])
+        if n == 0:
+            return [], 0
+        evs = self.events()
+        self.ist[3] = 0
+        return evs, max(0, n - self.max_events)
+
     def events(self) -> list[Event]:
         names = self.sig.state_names
         out = []
@@ -692,12 +821,13 @@ class Simulator:
         ua_f = np.clip(uc_f, -self.sat, self.sat)
         ua_f = np.where(np.abs(ua_f) <= self.dead, 0.0, ua_f - np.sign(ua_f) * self.dead)
 
+        cols = self._columns(self._rec)
+
         def cat(key: str, last: np.ndarray, width: int) -> np.ndarray:
-            parts = self._rec[key] + [last.reshape(1, width)]
-            return np.concatenate(parts, axis=0)
+            return np.concatenate([cols[key], last.reshape(1, width)], axis=0)
 
         # records are taken at step starts of completed steps, so the current instant is new
-        ks = np.concatenate([*self._rec["k"], np.array([self.k])])
+        ks = np.concatenate([cols["k"], np.array([self.k])])
         take = slice(None)
         R = self.R
         meta = {
