@@ -4,11 +4,14 @@ Workload (issue 3): IP02 SIP nonlinear (long pendulum, cart without the weight),
 eq. 11.38–11.39, α(0) = 0.1 rad, 10 s, states sampled at 1 kHz.  Peers: python-control's
 ``input_output_response`` (RK45, rtol 1e-6, t_eval at 1 kHz) and ``scipy.integrate.solve_ivp``
 (RK45, rtol 1e-9) on a Python right-hand side.  Accuracy: max |x − x_ref| against DOP853 at
-rtol = atol = 1e-12.  Also: a Monte Carlo batch of 1000 runs (±10 % on Mp, Mc, Lp... masses) and the
-lab path (discrete controller at 1 ms with saturation, quantization, noise and the velocity filter,
-advanced in chunks of 1/60 s), CPU time per simulated second.
+rtol = atol = 1e-12.  Also: a Monte Carlo batch of 1000 runs (±10 % on the pendulum and cart masses
+Mp, Mc; every run integrated at 1 kHz, peak |x| over every step, final state and events kept, no
+rows stored), three times; and the lab path (discrete controller at 1 ms with saturation,
+quantization, noise and the velocity filter, advanced in chunks of 1/60 s), CPU time per simulated
+second.  The first call's cost is reported twice: with this machine's caches (loading the compiled
+kernel) and, in a subprocess with empty caches, cold (generating and compiling the plant's code).
 
-Usage:  python benchmarks/sim_speed.py [--json out.json] [--runs 1000]
+Usage:  python benchmarks/sim_speed.py [--json out.json] [--runs 1000] [--no-cold]
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ import argparse
 import json
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -46,10 +52,34 @@ def best_of(fn, n):  # type: ignore[no-untyped-def]
     return min(ts), out
 
 
+COLD = """
+import time
+t = time.perf_counter()
+import numpy as np
+from pendulab.control import StateFeedback
+from pendulab.plants import get_plant
+from pendulab.sim import simulate
+plant = get_plant("ip02-sip", preset="long")
+simulate(plant, StateFeedback(np.array([[-44.72, 200.80, -49.77, 27.38]])), x0=[0, 0.1, 0, 0], t_final=1e-3)
+print(time.perf_counter() - t)
+"""
+
+
+def cold_first_call() -> float:
+    """Seconds from import to the first simulated step with empty numba and pendulab caches."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": f"{tmp}/numba", "PENDULAB_CACHE_DIR": f"{tmp}/codegen"}
+        out = subprocess.run(
+            [sys.executable, "-c", COLD], env=env, capture_output=True, text=True, check=True
+        )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--json", default="benchmarks/sim_speed.json")
     ap.add_argument("--runs", type=int, default=1000)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold first-call measurement")
     args = ap.parse_args()
     plant = get_plant("ip02-sip", preset="long")
     lin = plant.linearize()
@@ -127,33 +157,33 @@ def main() -> None:
     lab_cpu = (time.thread_time() - cpu0) / (sum(steps) * DT)
     lab_wall = (time.perf_counter() - w0) / (sum(steps) * DT)
 
-    # Monte Carlo: 1000 runs, ±10 % on the masses
+    # Monte Carlo: 1000 runs, ±10 % on the masses, three times (the machine is shared: spread)
     dists = {"Mp": ("relative_uniform", 0.1, 0.0), "Mc": ("relative_uniform", 0.1, 0.0)}
     monte_carlo(plant, law, distributions=dists, n_runs=4, t_final=0.01, x0=X0, progress=False)
-    t = time.perf_counter()
-    mc = monte_carlo(
-        plant,
-        law,
-        distributions=dists,
-        n_runs=args.runs,
-        t_final=T_FINAL,
-        x0=X0,
-        record_stride=10,
-        progress=False,
-    )
-    t_mc = time.perf_counter() - t
+    mc_times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        mc = monte_carlo(
+            plant, law, distributions=dists, n_runs=args.runs, t_final=T_FINAL, x0=X0, progress=False
+        )
+        mc_times.append(time.perf_counter() - t)
+    t_mc = min(mc_times)
     mc_rate = args.runs * T_FINAL / t_mc
+    mc_rates = sorted(args.runs * T_FINAL / tt for tt in mc_times)
+    t_cold = None if args.no_cold else cold_first_call()
 
     print(f"IP02 SIP + LQR (u = -K x with K = {sign:+.0f} x thesis eq. 11.39), 10 s, states at 1 kHz")
+    cold = "not measured" if t_cold is None else f"{t_cold:.1f} s (empty caches: generate and compile)"
     print(
-        f"cores: {os.cpu_count()}; import {t_import:.2f} s; first call (kernel load/compile) {t_warm:.2f} s"
+        f"cores: {os.cpu_count()}; import {t_import:.2f} s; first call {t_warm:.2f} s (cached kernel); cold {cold}"
     )
     print(f"{'method':52s} {'wall [s]':>10s} {'vs ours':>9s} {'max|dx| vs DOP853':>18s}")
     for name, tt, err in rows:
         print(f"{name:52s} {tt:10.4f} {tt / t_ours:8.1f}x {err:18.2e}")
     print(f"speed-up vs input_output_response: {t_ct / t_ours:.0f}x (target >= 150x)")
     print(
-        f"Monte Carlo {args.runs} runs x 10 s: {t_mc:.2f} s wall = {mc_rate:,.0f} sim s/s (target >= 20,000);"
+        f"Monte Carlo {args.runs} runs x 10 s: best {t_mc:.2f} s wall = {mc_rate:,.0f} sim s/s, "
+        f"three runs {', '.join(f'{r:,.0f}' for r in mc_rates)} (target >= 20,000);"
         f" within limits {mc.summary()['fraction_within_limits']:.3f}"
     )
     print(
@@ -166,6 +196,7 @@ def main() -> None:
         "cores": os.cpu_count(),
         "import_s": t_import,
         "first_call_s": t_warm,
+        "first_call_cold_s": t_cold,
         "single": [
             {"method": n, "wall_s": tt, "ratio_to_ours": tt / t_ours, "max_state_error": float(e)}
             for n, tt, e in rows
@@ -175,6 +206,7 @@ def main() -> None:
             "runs": args.runs,
             "wall_s": t_mc,
             "sim_s_per_wall_s": mc_rate,
+            "sim_s_per_wall_s_all": mc_rates,
             "summary": mc.summary(),
         },
         "lab_path_cpu_ms_per_sim_s": lab_cpu * 1e3,
