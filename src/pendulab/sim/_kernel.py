@@ -87,8 +87,6 @@ _AT = {name: i for i, name in enumerate(CI_HEADER)}
 (F_DEAD, F_QS, F_NSTD, F_VF, F_CAM, F_LLO, F_LHI, F_FR) = (_AT[f"f_{n}"] for n in CF_ARRAYS[8:])
 (I_FRQ, I_FRV, I_VFP, I_VFV, I_LACT) = (_AT[f"i_{n}"] for n in CI_ARRAYS)
 CF_HEADER = ("dt", "tol", "cam_fps")
-#: record columns: x, commanded u, applied u, measured y, r, controller state
-REC_BLOCKS = ("x", "uc", "ua", "y", "r", "xc")
 
 #: The kernel's arguments in order, with their numba types.
 ARGS: tuple[tuple[str, Any], ...] = (
@@ -97,7 +95,7 @@ ARGS: tuple[tuple[str, Any], ...] = (
     ("IST", i2),  # IST_* then one "beyond its limit" flag per state
     ("NOISE", f3),  # standard normal draws, one row per controller sample
     ("EV", f3),  # events: t, index, kind, value
-    ("REC", f3),  # one row per record_stride steps, columns REC_BLOCKS
+    ("REC", f3),  # one row per record_stride steps: x, u commanded, u applied, y, r, xc
     ("CF", f1),
     ("CI", i1),
     ("spec", f2),
@@ -213,6 +211,20 @@ def eval_signals(spec, table, ext, ext_row, t, left, tol, out):  # type: ignore[
         elif kind == 7:
             v = ext[ext_row, int(a0)]
         out[tg] += v
+
+
+@nb.njit(cache=True, inline="always")
+def _actuator(u: float, limit: float, dead: float) -> float:
+    """The actuator: saturation at ±limit, then a dead band of half-width ``dead``."""
+    if u > limit:
+        u = limit
+    elif u < -limit:
+        u = -limit
+    if dead > 0.0:
+        if abs(u) <= dead:
+            return 0.0
+        return u - dead if u > 0.0 else u + dead
+    return u
 
 
 @nb.njit(cache=True)
@@ -365,7 +377,6 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
     z_uc = z_x2 + nx
     Z = np.zeros((nb_, z_uc + nu))
     sig = np.zeros(nr + nq)
-    uc = np.empty(nu)
     dxc = np.zeros(nc)
     xct = np.empty(nc)
     mcur = np.empty(nx)
@@ -492,23 +503,9 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
                 # the held command through the actuator (saturation, then dead band): the
                 # plant's input for the whole step
                 for jj in range(nu):
-                    uu = S[b, s_uh + jj]
-                    uc[jj] = uu
-                    lim = CF[f_sat + jj]
-                    if uu > lim:
-                        uu = lim
-                    elif uu < -lim:
-                        uu = -lim
-                    db = CF[f_dead + jj]
-                    if db > 0.0:
-                        if abs(uu) <= db:
-                            uu = 0.0
-                        elif uu > 0.0:
-                            uu -= db
-                        else:
-                            uu += db
+                    uu = _actuator(S[b, s_uh + jj], CF[f_sat + jj], CF[f_dead + jj])
                     Z[b, z_u + jj] = uu
-                    Z[b, z_uc0 + jj] = uc[jj]
+                    Z[b, z_uc0 + jj] = S[b, s_uh + jj]
                     Z[b, z_ua0 + jj] = uu
             for i in range(nx):
                 Z[b, z_xold + i] = S[b, s_x + i]
@@ -589,20 +586,7 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
                                             dxc[i] = 0.0
                             Z[b, z_uc + jj] = acc
                             if actuator_limited:
-                                # actuator: saturation, then dead band
-                                lim = CF[f_sat + jj]
-                                if acc > lim:
-                                    acc = lim
-                                elif acc < -lim:
-                                    acc = -lim
-                                db = CF[f_dead + jj]
-                                if db > 0.0:
-                                    if abs(acc) <= db:
-                                        acc = 0.0
-                                    elif acc > 0.0:
-                                        acc -= db
-                                    else:
-                                        acc += db
+                                acc = _actuator(acc, CF[f_sat + jj], CF[f_dead + jj])
                             Z[b, z_u + jj] = acc
                         if nc > 0:
                             for i in range(nc):
