@@ -174,7 +174,7 @@ def main() -> None:
 
     print(f"IP02 SIP + LQR (u = -K x with K = {sign:+.0f} x thesis eq. 11.39), 10 s, states at 1 kHz")
     cold = "not measured" if t_cold is None else f"{t_cold:.1f} s (empty caches: generate and compile)"
-    print(f"cores: {os.cpu_count()}; import {t_import:.2f} s; first call {t_warm:.2f} s (cached); cold {cold}")
+    print(f"cores: {os.cpu_count()}; import {t_import:.2f} s; first call {t_warm:.2f} s; cold {cold}")
     print(f"{'method':52s} {'wall [s]':>10s} {'vs ours':>9s} {'max|dx| vs DOP853':>18s}")
     for name, tt, err in rows:
         print(f"{name:52s} {tt:10.4f} {tt / t_ours:8.1f}x {err:18.2e}")
