@@ -3,16 +3,19 @@
 :func:`advance` is the whole loop, written in numba over float64/int64 arrays.  It advances a
 *block* of runs in lockstep — one run for :class:`~pendulab.sim.engine.Simulator` and the lab, a
 few at a time in a Monte Carlo batch — so that the runs' independent arithmetic overlaps in the
-processor (RK4 is a chain of dependent operations; one run alone leaves most of a core idle).  Every
+processor (RK4 is a chain of dependent operations; measured: ~0.09 µs per run-step in a block of
+8, ~0.12 µs alone).  Every
 per-run array has the block's runs as its leading axis; a run computes exactly the same
 floating-point operations alone or in a block, and split into chunks or whole.
 
-The plant's right-hand side is *inlined* into the loop: :func:`kernel_for` writes, once per plant
-and per version of this file, a three-line module into the code cache (next to the plant's
-generated code) whose ``run`` calls :func:`advance` with that plant's ``rhs_rows``; numba compiles
-it with an explicit signature and caches it on disk (first use of a plant ~10 s, later imports
-~0.1 s).  ``run`` releases the GIL, so batches run in parallel on a thread pool.  See
-:mod:`pendulab.sim.engine` for the meaning of every array.
+The plant's right-hand side is written into the loop: :func:`kernel_for` generates, once per
+plant and per version of this file, a module in the code cache (next to the plant's generated
+code) whose ``run`` is the source of :func:`advance` with the body of the plant's ``rhs_rows`` in
+place of the call and the plant's dimensions as constants; numba compiles it with an explicit
+signature and caches it on disk (first use of a plant ~15–20 s, later imports ~0.1 s).  ``run``
+releases the GIL, so batches run in parallel on a thread pool.  The arguments are packed into a
+dozen arrays (:data:`ARGS`, :func:`pack_config`); :class:`~pendulab.sim.engine.Simulator` says
+what each block of state means.
 """
 
 from __future__ import annotations

@@ -6,6 +6,17 @@ the compiled loop is :mod:`pendulab.sim._kernel`.  A run cut into chunks of any 
 samples, bit for bit, as one whole run (a test checks it) — the real-time lab relies on that.
 :func:`simulate` builds a Simulator, runs it to ``t_final`` and returns the :class:`Trajectory`.
 
+State.  A run's float state is one packed row (the kernel's ``S``) of named blocks — ``x`` (plant
+state), ``xc`` (controller state), ``uh`` (held command), ``ym`` (last measurement), ``rs`` (last
+sampled reference), ``cam_hold``, ``vf_state`` (velocity filter), ``dbuf`` (delay line), ``peak``
+(largest |x_i| so far) — each an attribute that reads as a view and writes in place; its integer
+state (step, sample and noise counters, events, status, limit flags) is ``ist``/``lim_in``.  Live
+changes between chunks: :meth:`~Simulator.set_reference`, :meth:`~Simulator.set_parameter`,
+:meth:`~Simulator.poke`, :meth:`~Simulator.set_nonideal`, :meth:`~Simulator.set_limits`,
+:meth:`~Simulator.set_forces`; a long run takes its rows and events out as it goes
+(:meth:`~Simulator.take_rows`, :meth:`~Simulator.take_events`) and can go back with
+:meth:`~Simulator.snapshot` / :meth:`~Simulator.restore`.
+
 Integration.  Classical RK4 at dt (default 1 ms).  A continuous law's state is integrated with the
 plant's (the law is evaluated at every Runge–Kutta stage); a discrete law samples at t = k·T (T a
 multiple of dt), its output held in between.  Stiff parts are sub-stepped: with λ_max the largest
