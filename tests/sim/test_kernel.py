@@ -39,6 +39,7 @@ def test_every_plant_gets_its_rhs_written_into_the_loop(name: str) -> None:
     assert src is not None, f"{name}: the kernel would call its rhs instead of inlining it"
     assert "rhs_rows, written out" in src
     assert "rhs_rows(Z, b, z_xt, z_u, z_w, P, o_out)" not in src
+    assert "def _friction(" in src and "_plant_rhs(" not in src  # friction: a call of its own
     assert f"nx, nc, nu, nr, nq = {c.n_x}, CI[C_NC], {c.n_u}, CI[C_NR], {c.n_q}" in src
 
 

@@ -750,6 +750,10 @@ from pendulab.sim._kernel import {kernel_names}
 from {module} import {name} as rhs_rows
 {rhs_globals}
 
+
+{friction}
+
+
 @njit(SIGNATURE, cache=True, nogil=True)
 """
 _CALL_TEMPLATE = """\
@@ -775,6 +779,7 @@ def _rhs_rows(Z, b, ox, ou, ow, P, od):
 _RHS_PARAMS = ["Z", "b", "ox", "ou", "ow", "P", "od"]
 _SIZES_LINE = "    nx, nc, nu, nr, nq = CI[C_NX], CI[C_NC], CI[C_NU], CI[C_NR], CI[C_NQ]"
 _CALL = re.compile(r"^(\s*)rhs_rows\(Z, b, z_xt, z_u, z_w, P, o_out\)\s*$", re.M)
+_FRICTION_CALL = re.compile(r"_plant_rhs\(\s*rhs_rows,\s*")
 _KERNELS: dict[tuple[str, str, bool], Any] = {}
 
 
@@ -824,11 +829,25 @@ def _pasted_source(fn: Any, module: str, key: str, dims: tuple[int, int, int]) -
     start = adv_src.index("def advance(")
     colon = adv_src.index("\n", start)
     adv_src = f"def run({', '.join(ARG_NAMES)}):" + adv_src[colon:]
-    used = set(code.co_names) | set(rhs_globals)
+    # the friction path calls a function of its own (the plant's rhs_rows bound as a global):
+    # inlined, it made the loop a third slower to compile and ~4 % slower to run
+    fr_src = textwrap.dedent(inspect.getsource(_plant_rhs.py_func))
+    fr_src = "@njit(cache=True)\n" + fr_src[fr_src.index("def _plant_rhs(") :]
+    fr_src = fr_src.replace("def _plant_rhs(rhs_rows, ", "def _friction(", 1)
+    adv_src, n_calls = _FRICTION_CALL.subn("_friction(", adv_src)
+    if n_calls != 2 or "def _friction(" not in fr_src:
+        return None
+    used = set(code.co_names) | set(_plant_rhs.py_func.__code__.co_names) | set(rhs_globals)
+    used -= {"_plant_rhs", "rhs_rows"}
     kernel_names = ", ".join(["SIGNATURE", *sorted(n for n in used if hasattr(here, n))])
     imports = "\n".join(f"from {module} import {n}" for n in rhs_globals if not hasattr(here, n))
     head = _HEADER.format(
-        module=module, name=fn.__name__, key=key, kernel_names=kernel_names, rhs_globals=imports
+        module=module,
+        name=fn.__name__,
+        key=key,
+        kernel_names=kernel_names,
+        rhs_globals=imports,
+        friction=fr_src,
     )
     return head + adv_src
 
