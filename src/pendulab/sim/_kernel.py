@@ -415,6 +415,7 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
         kg = k0 + j
         t = kg * dt
         sample = (not continuous) and kg % m == 0
+        record = kg % stride == 0  # (one integer division a step, not one a run)
         if sample and n_spec > 0:
             eval_signals(spec, table, ext, j * n_sub * 3, t, False, tol, sig)
         active = 0
@@ -678,7 +679,7 @@ def advance(rhs_rows, P, S, IST, NOISE, EV, REC, CF, CI, spec, table, ext, n_ste
                 if v > S[b, s_peak + i]:
                     S[b, s_peak + i] = v
             # record the step's start values (x_k, inputs in effect over [t_k, t_k+1))
-            if kg % stride == 0:
+            if record:
                 r = IST[b, IST_NREC]
                 if r < REC.shape[1]:
                     c = 0

@@ -96,7 +96,7 @@ def monte_carlo(
     t_final: float,
     seed: int = 0,
     keep_states: bool = False,
-    block: int = 8,
+    block: int = 16,
     workers: int | None = None,
     progress: bool | None = None,
     **kwargs: Any,
@@ -108,7 +108,7 @@ def monte_carlo(
         plant (``with_params``).  Other keyword arguments are those of :class:`Simulator`;
         pokes and parameter-change events are not supported in a Monte Carlo batch.
     block : runs advanced in lockstep by one kernel call (their independent arithmetic overlaps
-        in the processor: 8 runs in a block take ~0.6× the time of 8 runs one after the other).
+        in the processor: ~0.09 µs per run-step in blocks of 16, ~0.12 µs one run at a time).
     workers : threads (the kernel releases the GIL); default one per available core.
 
     Run i computes exactly what a :class:`Simulator` with its parameters computes (a test checks it
