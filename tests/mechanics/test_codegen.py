@@ -99,3 +99,27 @@ def test_one_force_per_coordinate():
         MechanicalSystem(name="bad", coordinates=(x,), kinetic=x.symbol.diff() ** 2,
                          potential=sp.Integer(0), inputs=(), parameters=(),
                          forces=(sp.Integer(0), sp.Integer(0)))
+
+
+def test_old_versions_of_a_generated_module_are_pruned(tmp_path, monkeypatch):
+    import os
+    import time
+
+    monkeypatch.setenv("PENDULAB_CACHE_DIR", str(tmp_path))
+    (tmp_path / "__pycache__").mkdir()
+    old_t = time.time() - (codegen.PRUNE_AFTER_DAYS + 1) * 86400.0
+
+    def make(name: str, age: float) -> None:
+        (tmp_path / name).write_text("X = 1\n")
+        os.utime(tmp_path / name, (age, age))
+
+    make("toy_plant_" + "a" * 16 + ".py", old_t)  # an old version: pruned with its numba cache
+    (tmp_path / "__pycache__" / ("toy_plant_" + "a" * 16 + ".rhs-10.py311.nbi")).write_text("")
+    make("toy_plant_" + "b" * 16 + ".py", time.time())  # used recently (another install): kept
+    make("toy_plant_2d_" + "c" * 16 + ".py", old_t)  # another name that shares the prefix: kept
+    mod = codegen.load_or_generate("toy-plant", "d" * 16, lambda: "VALUE = 42\n")
+    assert mod.VALUE == 42
+    left = sorted(p.name for p in tmp_path.iterdir() if p.is_file())
+    keep = ["toy_plant_2d_" + "c" * 16, "toy_plant_" + "b" * 16, "toy_plant_" + "d" * 16]
+    assert left == [k + ".py" for k in keep]
+    assert not list((tmp_path / "__pycache__").glob("toy_plant_aaaa*"))

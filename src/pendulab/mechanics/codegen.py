@@ -382,11 +382,18 @@ def source_key(*parts: str) -> str:
     return h.hexdigest()[:16]
 
 
+#: generated modules of a name that have not been loaded for this long are deleted (other versions)
+PRUNE_AFTER_DAYS = 30
+
+
 def load_or_generate(name: str, key: str, make_source: Callable[[], str]) -> ModuleType:
     """Import the generated module ``name``/``key`` from the cache, generating it on a miss.
 
     The file is written atomically (temporary file, then rename) so that concurrent processes
-    never import a half-written module.
+    never import a half-written module.  Loading a module marks it as used (its modification
+    time); on a miss, modules of the same name with other keys (other versions of the model or of
+    pendulab) that have not been used for :data:`PRUNE_AFTER_DAYS` days are deleted with their
+    numba cache files.
     """
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
@@ -398,4 +405,33 @@ def load_or_generate(name: str, key: str, make_source: Callable[[], str]) -> Mod
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         os.replace(tmp, path)
+        prune(folder, safe, keep=path)
+    else:
+        try:
+            os.utime(path)
+        except OSError:  # a read-only cache still loads
+            pass
     return _load(path, f"pendulab_generated_{safe}_{key}")
+
+
+def prune(folder: Path, safe: str, keep: Path, days: float = PRUNE_AFTER_DAYS) -> list[Path]:
+    """Delete the generated modules ``{safe}_{key}.py`` (but ``keep``) unused for ``days`` days,
+    and their numba cache files; returns the modules deleted."""
+    import time
+
+    pattern = re.compile(rf"{re.escape(safe)}_[0-9a-f]{{16}}\.py")
+    cutoff = time.time() - days * 86400.0
+    gone = []
+    for old in folder.iterdir():
+        if old == keep or not pattern.fullmatch(old.name):
+            continue
+        try:
+            if old.stat().st_mtime >= cutoff:
+                continue
+            old.unlink()
+            for cached in (folder / "__pycache__").glob(f"{old.stem}.*"):
+                cached.unlink()
+            gone.append(old)
+        except OSError:  # another process pruned it first, or the cache is read-only
+            continue
+    return gone
