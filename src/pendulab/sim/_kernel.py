@@ -853,6 +853,16 @@ def _pasted_source(fn: Any, module: str, key: str, dims: tuple[int, int, int]) -
     return head + adv_src
 
 
+_SOURCE_HASH: list[str] = []
+
+
+def _source_hash() -> str:
+    """A hash of this file: a change of the kernel compiles anew."""
+    if not _SOURCE_HASH:
+        _SOURCE_HASH.append(hashlib.sha256(Path(__file__).read_bytes()).hexdigest())
+    return _SOURCE_HASH[0]
+
+
 def kernel_for(compiled: Any, *, paste: bool = True) -> Any:
     """The compiled ``run`` of the kernel specialized to a plant (a ``CompiledPlant``).
 
@@ -871,19 +881,23 @@ def kernel_for(compiled: Any, *, paste: bool = True) -> Any:
 
     if sys.modules.get(module) is None or getattr(sys.modules[module], name, None) is not fn:
         raise TypeError(f"the plant's {name} must be a module-level numba function (found in {module!r})")
-    here = Path(__file__).read_text()
-    key = hashlib.sha256(f"{here}\0{module}\0{name}\0{paste}\0{nb.__version__}".encode()).hexdigest()[:16]
-    dims = (int(compiled.n_x), int(compiled.n_u), int(compiled.n_q))
+    key = hashlib.sha256(f"{_source_hash()}\0{module}\0{name}\0{paste}\0{nb.__version__}".encode())
+    key_s = key.hexdigest()[:16]
     rows_fn = fn is getattr(compiled, "rhs_rows", None)
-    src = _pasted_source(fn, module, key, dims) if rows_fn and paste else None
-    if src is None:
-        if fn is getattr(compiled, "rhs_rows", None):
+
+    def make_source() -> str:  # only on a cache miss: the pasting parses sources
+        dims = (int(compiled.n_x), int(compiled.n_u), int(compiled.n_q))
+        src = _pasted_source(fn, module, key_s, dims) if rows_fn and paste else None
+        if src is not None:
+            return src
+        if rows_fn:
             rows = _ROWS_ALIAS
         else:
-            rows = _ROWS_WRAPPER.format(n_x=int(compiled.n_x), n_u=int(compiled.n_u), n_q=int(compiled.n_q))
-        src = _CALL_TEMPLATE.format(module=module, name=name, key=key, rows=rows, args=", ".join(ARG_NAMES))
+            rows = _ROWS_WRAPPER.format(n_x=dims[0], n_u=dims[1], n_q=dims[2])
+        args = ", ".join(ARG_NAMES)
+        return _CALL_TEMPLATE.format(module=module, name=name, key=key_s, rows=rows, args=args)
+
     safe = "".join(ch if ch.isalnum() else "_" for ch in module)[-60:]
-    final = src
     from numba.core import config
     from numba.core.compiler_lock import global_compiler_lock
 
@@ -894,7 +908,7 @@ def kernel_for(compiled: Any, *, paste: bool = True) -> Any:
         vectorize = getattr(config, "LOOP_VECTORIZE")  # noqa: B009 (numba sets it at import)
         setattr(config, "LOOP_VECTORIZE", False)  # noqa: B010
         try:
-            mod: ModuleType = codegen.load_or_generate(f"kernel_{safe}", key, lambda: final)
+            mod: ModuleType = codegen.load_or_generate(f"kernel_{safe}", key_s, make_source)
         finally:
             setattr(config, "LOOP_VECTORIZE", vectorize)  # noqa: B010
     run = mod.run

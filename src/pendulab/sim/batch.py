@@ -151,7 +151,7 @@ def monte_carlo(
     from pendulab.sim.engine import _count_multiples
 
     run_seeds = np.random.SeedSequence(seed).spawn(n_runs)
-    nx, nu, nc, nr = proto.n_x, proto.n_u, proto.R.n_c, proto.R.n_r
+    nx = proto.n_x
     R = proto.R
     stride = proto.stride
     n_rec = _count_multiples(0, N, stride)
@@ -164,7 +164,7 @@ def monte_carlo(
     peak = np.empty((n_runs, nx))
     bar = _Progress(n_runs, progress)
     CF, CI = proto._config()
-    widths = (nx, nu, nu, nx, nr, nc)
+    rec_width = sum(proto._widths())
 
     def one_block(b0: int) -> int:
         idx = np.arange(b0, min(n_runs, b0 + block))
@@ -176,7 +176,7 @@ def monte_carlo(
             noise = np.stack(draws)
         else:
             noise = np.zeros((nb, 0, nx))
-        rec = np.empty((nb, n_rec if keep_states else 0, sum(widths)))  # rows only when kept
+        rec = np.empty((nb, n_rec if keep_states else 0, rec_width))  # rows only when kept
         ev = np.zeros((nb, proto.max_events, 4))
         P_b = np.ascontiguousarray(P[idx])
         proto._run(P_b, S, ist, noise, ev, rec, CF, CI, proto.spec, proto.table, np.zeros((1, 1)), N)

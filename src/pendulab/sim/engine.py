@@ -732,8 +732,7 @@ class Simulator:
         else:
             noise = self._no_noise
         n_rec = _count_multiples(k0, n, self.stride)
-        widths = (self.n_x, self.n_u, self.n_u, self.n_x, R.n_r, R.n_c)
-        rec = np.empty((1, n_rec, sum(widths)))
+        rec = np.empty((1, n_rec, sum(self._widths())))
         ist = self._IST
         ist[0, 6] = 0
         ist[0, 7] = 0
@@ -752,6 +751,7 @@ class Simulator:
 
     # -- results --------------------------------------------------------------------------------
     def _widths(self) -> tuple[int, ...]:
+        """Widths of the record columns REC_KEYS."""
         return (self.n_x, self.n_u, self.n_u, self.n_x, self.R.n_r, self.R.n_c)
 
     def _columns(self, blocks: Sequence[tuple[np.ndarray, np.ndarray]]) -> dict[str, np.ndarray]:
