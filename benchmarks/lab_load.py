@@ -32,7 +32,7 @@ the server's cost per frame received.
 ``--soak MINUTES``: ``--sessions`` (default 20) for that long with a poke every second and a gain
 change every 5 s per session; memory (server + workers) sampled every 10 s; reports the growth
 after the first minute (target ≤ 10 %), overruns, and checks that every run is complete in the
-store (rows = steps simulated + 1, status "stopped").
+store (rows = steps simulated + 1, ended); sessions that tripped on the way are listed with why.
 
 Run: ``.venv/bin/python benchmarks/lab_load.py [--sessions 20 50] [--workers 0 2]
 [--seconds 10] [--json out.json]``, ``--profile``, or ``--soak 10``.
@@ -112,6 +112,19 @@ def baseline(seconds: float = 3.0) -> float:
     return (time.thread_time() - c0) / ((run.k - k0) * 1e-3)
 
 
+def _on_running(sessions: list[Any], fn: Any) -> None:
+    """``fn(s)`` for every session still running (one that tripped — a pendulum knocked over by
+    the pokes — is left as it is and reported at the end)."""
+    from pendulab.errors import LabError
+
+    for s in sessions:
+        if s.state == "running":
+            try:
+                fn(s)
+            except LabError:  # it stopped in between
+                pass
+
+
 class _Consumer:
     """One thread draining every subscription at 60 Hz (a websocket server's sender)."""
 
@@ -189,8 +202,7 @@ def _run_group(n: int, seconds: float, workers: int, store_path: str) -> dict[st
         time.sleep(0.05)
         max_lag = max(max_lag, srv.lag())
         if time.monotonic() >= next_poke:
-            for s in sessions:
-                s.poke("alpha", 0.2)
+            _on_running(sessions, lambda s: s.poke("alpha", 0.2))
             next_poke += 1.0
     w1, c1 = time.monotonic(), srv.cpu()
     t1 = [s.t for s in sessions]
@@ -374,13 +386,11 @@ def soak(n: int, minutes: float, workers: int, store_path: str) -> dict[str, Any
             print(f"  t = {now - w0:5.0f} s  RSS {mem[-1][1]:6.1f} MB  max lag {max_lag:.3f} s  "
                   f"overruns {sum(s.overruns for s in sessions)}  load {os.getloadavg()[0]:.1f}", flush=True)
         if now >= next_poke:
-            for s in sessions:
-                s.poke("alpha", 0.2)
+            _on_running(sessions, lambda s: s.poke("alpha", 0.2))
             next_poke += 1.0
         if now >= next_gain:
             K = np.array(K_SOFT if flip else K_THESIS)
-            for s in sessions:
-                s.set_gains(K=K, N=K[:, [0]])
+            _on_running(sessions, lambda s, K=K: s.set_gains(K=K, N=K[:, [0]]))
             flip = not flip
             next_gain += 5.0
     mem.append((time.monotonic() - w0, srv.rss()))
@@ -388,13 +398,13 @@ def soak(n: int, minutes: float, workers: int, store_path: str) -> dict[str, Any
     overruns = sum(s.overruns for s in sessions)
     dropped = sum(sub.dropped for sub in subs)
     rates = [s.last_frame.rate for s in sessions if s.last_frame is not None]
-    for s in sessions:
-        s.stop()
+    ended_early = [(s.run_id, s.reason) for s in sessions if s.state != "running"]
+    _on_running(sessions, lambda s: s.stop())
     srv.consumer.stop.set()
     incomplete = []
-    for s in sessions:
+    for s in sessions:  # every run ended in the store (stopped, or tripped) with all its rows
         info = srv.store.info(s.run_id)
-        if info["n_rows"] != s.step_index + 1 or info["status"] != "stopped":
+        if info["n_rows"] != s.step_index + 1 or info["status"] == "running":
             incomplete.append((s.run_id, info["n_rows"], s.step_index + 1, info["status"]))
     srv.close()
     after = [m for t, m in mem if t >= 60.0]
@@ -410,6 +420,7 @@ def soak(n: int, minutes: float, workers: int, store_path: str) -> dict[str, Any
         "rate_min_at_end": min(rates, default=float("nan")),
         "max_recording_lag_s": max_lag,
         "running_at_end": running,
+        "ended_early": ended_early,
         "incomplete_runs": incomplete,
     }
 
