@@ -238,3 +238,28 @@ def test_a_locus_gain_from_the_link_and_a_loop_without_a_locus(page: Any, server
     p.goto(f"{server.url}/design?plant=ip02-cart&method=pv&po=10&tp=0.15&loop-gain=0")
     p.wait_for_selector(".q-field--error", timeout=120000)
     assert "loop gain k" in p.locator(".q-field--error .q-field__messages").first.inner_text()
+
+
+def test_a_design_at_a_sample_time_draws_its_locus_in_the_z_plane(page: Any, server: Any) -> None:
+    """The slides' C(z) = 0.25 T/(z − 1) at T = 2.5 s: the locus of the sampled-data loop around
+    the unit circle (drawn at one scale on both axes: a circle), the closed-loop poles inside it,
+    the Bode diagram of L(z) with its margins; the continuous design's locus is viewed around its
+    slow poles, not the −99.5 electrical one."""
+    p = page.page
+    p.goto(f"{server.url}/design?plant=dc-motor&method=motor-integral&ki=0.25&sample-time=2.5")
+    p.wait_for_selector("[data-unit-circle]", timeout=120000)
+    cfg = p.evaluate("window.pendulabLocus.config")
+    assert cfg["discrete"] and cfg["x_label"] == "Re z"
+    assert all(math.hypot(*q) < 1.0 for q in cfg["poles"])
+    circle = p.locator("[data-unit-circle]")
+    rx, ry = (float(circle.get_attribute(a)) for a in ("rx", "ry"))
+    assert rx == pytest.approx(ry, rel=1e-6) and rx > 50
+    checks = p.locator("[data-testid=checks]").inner_text()
+    assert "max |closed-loop poles|" in checks and "Re(" not in checks
+    assert "PM" in p.get_by_text("Bode: closed loop T").inner_text()
+    page.shot("design-motor-discrete-z-plane")
+    p.goto(f"{server.url}/design?plant=dc-motor&method=motor-integral&ki=0.25")
+    p.wait_for_selector("[data-pole]", timeout=120000)
+    view = p.evaluate("window.pendulabLocus.config.view")
+    assert view[0] > -5.0  # around −1.005, −0.857 and −0.147 (the text lists −99.5 as well)
+    assert "-99.496" in p.evaluate("window.pendulabLocus.config.text")

@@ -32,11 +32,6 @@ from typing import Any
 
 from pendulab.errors import LabError
 
-#: held while a plant's generated code or kernel is first imported in this process: two threads
-#: importing the same generated module at once can leave ``kernel_for`` holding a function of the
-#: other copy ("must be a module-level numba function"), so the server's threads take turns
-LOAD_LOCK = threading.RLock()
-
 
 def warm_plant(name: str, scenarios: Sequence[Any] = ()) -> float:
     """Load (or compile) the kernel of plant ``name`` in this process and run one step of each
@@ -47,12 +42,11 @@ def warm_plant(name: str, scenarios: Sequence[Any] = ()) -> float:
     from pendulab.web.scenarios import lab_scenario
 
     t0 = time.perf_counter()
-    with LOAD_LOCK:
-        kernel_for(get_plant(name).compiled)
-        for scn in scenarios:
-            run = LabRun(lab_scenario(scn).scenario, seed=0)
-            run.advance_to(1)
-            run.finish()
+    kernel_for(get_plant(name).compiled)
+    for scn in scenarios:
+        run = LabRun(lab_scenario(scn).scenario, seed=0)
+        run.advance_to(1)
+        run.finish()
     return time.perf_counter() - t0
 
 

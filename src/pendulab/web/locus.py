@@ -40,9 +40,14 @@ class Locus:
         return self.loop.gain_nearest(s, GAINS, self.branches)
 
 
-def locus_of(d: Any, plant: Any) -> Locus:
-    """The locus of design ``d`` on ``plant``; a DesignError with the reason where there is none."""
-    law = d.controller(sample_time=d.sample_time)
+def locus_of(d: Any, plant: Any, *, sample_time: float | None = None) -> Locus:
+    """The locus of design ``d`` on ``plant``; a DesignError with the reason where there is none.
+
+    With ``sample_time`` T (s), or a design at a sample time, the law runs ZOH-discretized and the
+    locus is that of the sampled-data loop: its branches in the z-plane (the plant under a
+    zero-order hold, :class:`GainLoop`), the unit circle the stability boundary."""
+    T = d.sample_time if d.discrete else sample_time
+    law = d.controller(sample_time=T)
     loop = GainLoop.of(LinearLoop.of(plant, law))
     if not loop.has_feedback:
         raise DesignError(
@@ -91,17 +96,20 @@ def scales_with_output(unit: str, input_unit: str) -> bool:
     return bool(input_unit) and (unit == input_unit or unit.startswith((f"{input_unit}/", f"{input_unit}·")))
 
 
-def at_gain(d: Any, plant: Any, k: float) -> Any:
-    """Design ``d`` with its loop gain multiplied by ``k`` (see the module docstring)."""
+def at_gain(d: Any, plant: Any, k: float, *, sample_time: float | None = None) -> Any:
+    """Design ``d`` with its loop gain multiplied by ``k`` (see the module docstring).
+
+    With ``sample_time`` T (s) the law runs ZOH-discretized at T and the result is the sampled-data
+    loop (a discrete closed loop: plant under a zero-order hold, the law's difference equation),
+    at k = 1 too — what :func:`locus_of` draws in the z-plane and the lab runs."""
     import control
 
-    from pendulab.analysis.linear import stability_margins
     from pendulab.analysis.metrics import lti_step_metrics
     from pendulab.design.result import Quantity
 
-    if k == 1.0:
+    T = d.sample_time if d.discrete or sample_time is None else float(sample_time)
+    if k == 1.0 and T == d.sample_time:
         return d
-    T = d.sample_time
     spec = scale_law(d.law_spec(sample_time=T), k)
     loop = LinearLoop.of(plant, spec.build())
     cl0 = d.closed_loop
@@ -132,12 +140,17 @@ def at_gain(d: Any, plant: Any, k: float) -> Any:
     poles = np.linalg.eigvals(F) if F.size else np.zeros(0, dtype=complex)
     stable = bool(np.max(np.abs(poles)) < 1.0) if T is not None else bool(np.max(poles.real) < 0.0)
     metrics = None
-    if d.response is not None and stable and T is None:
-        metrics = lti_step_metrics(cl, output=0, settling_band=float(d.response.settling_band))
+    if d.response is not None and stable:
+        band = float(d.response.settling_band)
+        metrics = (
+            lti_step_metrics(cl, output=0, settling_band=band)
+            if T is None
+            else _sampled_step_metrics(cl, poles, float(T), band)
+        )
     margins = None
-    if T is None and any(c.name.startswith(("gain crossover", "phase margin")) for c in d.checks):
+    if any(c.name.startswith(("gain crossover", "phase margin")) for c in d.checks):
         try:
-            margins = stability_margins(_loop_ss(GainLoop.of(loop), 1.0))
+            margins = loop_margins(_loop_ss(GainLoop.of(loop), 1.0))
         except (ValueError, np.linalg.LinAlgError, DesignError):
             margins = None
     checks, stale = [], []
@@ -150,7 +163,7 @@ def at_gain(d: Any, plant: Any, k: float) -> Any:
     u_unit = plant.input_units[0] if plant.input_units else ""
     gains = {
         name: Quantity(_times(q.value, k), q.unit, f"{k:.6g} × ({q.equation})", q.units)
-        if scales_with_output(q.unit, u_unit)
+        if k != 1.0 and scales_with_output(q.unit, u_unit)
         else q
         for name, q in d.gains.items()
     }
@@ -158,14 +171,26 @@ def at_gain(d: Any, plant: Any, k: float) -> Any:
     if "closed_loop_poles" in inter:
         q = inter["closed_loop_poles"]
         inter["closed_loop_poles"] = Quantity(
-            np.sort_complex(poles), q.unit, f"eig of the closed loop at k = {k:.6g}"
+            np.sort_complex(poles),
+            q.unit if T is None or d.discrete else "–",
+            f"eig of the closed loop at k = {k:.6g}"
+            + ("" if T is None else f", sampled at T = {float(T):g} s (z-plane)"),
         )
     note = (
         f"At k = {k:.6g} × the design's loop gain (moved on the root locus): the gains in "
         f"{u_unit}/… are scaled by k, the other values are the design's."
+        if k != 1.0
+        else ""
     )
+    if T is not None and not d.discrete:
+        note += (
+            f" The law runs ZOH-discretized at T = {float(T):g} s: the closed loop, its response "
+            "and poles (z-plane) are the sampled-data loop's, the step metrics read at the "
+            "sampling instants."
+        )
+    note = note.strip()
     if stale:
-        note += " Not re-evaluated at this gain: " + ", ".join(stale) + "."
+        note += " Not re-evaluated on this loop: " + ", ".join(stale) + "."
     return d.replace(
         gains=gains,
         intermediate=inter,
@@ -173,7 +198,7 @@ def at_gain(d: Any, plant: Any, k: float) -> Any:
         closed_loop=cl,
         response=metrics,
         runs=spec,
-        notes=(*d.notes, note),
+        notes=(*d.notes, note) if note else d.notes,
     )
 
 
@@ -192,12 +217,57 @@ def _seen(F: np.ndarray, G: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.n
     return F[np.ix_(keep, keep)], G[keep, :], C[:, keep]
 
 
+def loop_margins(L: Any) -> Any:
+    """The stability margins of a loop gain: pendulab's own (:func:`analysis.linear.stability_margins`)
+    for L(s); for L(z), a sampled-data loop, python-control's (frequencies up to the Nyquist
+    frequency π/T), as the same :class:`~pendulab.analysis.linear.Margins`."""
+    import warnings
+
+    import control
+
+    from pendulab.analysis.linear import Margins, stability_margins
+
+    if not L.isdtime(strict=True):
+        return stability_margins(L)
+    with warnings.catch_warnings():  # python-control says when it falls back to its 'frd' method
+        warnings.simplefilter("ignore", UserWarning)
+        gm, pm, _, w180, wc, _ = (float(v) for v in control.stability_margins(L))
+    return Margins(
+        gain_margin_ratio=gm,
+        gain_margin_db=20.0 * math.log10(gm) if math.isfinite(gm) and gm > 0 else math.inf,
+        phase_crossover=w180 if math.isfinite(w180) else None,
+        phase_margin_deg=pm if math.isfinite(wc) else math.inf,
+        gain_crossover=wc if math.isfinite(wc) else None,
+    )
+
+
 def _loop_ss(loop: GainLoop, k: float) -> Any:
-    """k·L(s) as a state space (L = −cᵀ(sI − F₀)⁻¹b)."""
+    """k·L(s) as a state space (L = −cᵀ(sI − F₀)⁻¹b; L(z) with the loop's sample time)."""
     import control
 
     n = loop.F0.shape[0]
-    return control.ss(loop.F0, loop.b.reshape(n, 1), -k * loop.c.reshape(1, n), [[0.0]])
+    dt = () if loop.sample_time is None else (float(loop.sample_time),)
+    return control.ss(loop.F0, loop.b.reshape(n, 1), -k * loop.c.reshape(1, n), [[0.0]], *dt)
+
+
+def _sampled_step_metrics(cl: Any, poles: np.ndarray, T: float, band: float) -> Any:
+    """Step metrics of a stable discrete closed loop read at its sampling instants (the output
+    between them is not seen), over 12 time constants of its slowest pole (|z| = e^{−σT})."""
+    import control
+
+    from pendulab.analysis.metrics import step_metrics
+
+    r = float(np.max(np.abs(poles))) if poles.size else 0.0
+    sigma = -math.log(r) / T if 0.0 < r < 1.0 else 1.0 / T
+    n = int(min(max(12.0 / (sigma * T), 40), 20000))
+    t = np.arange(n + 1) * T
+    y = np.asarray(control.forced_response(cl, t, np.ones_like(t)).outputs, dtype=float)
+    y0 = np.atleast_2d(y)[0]
+    dc = np.atleast_2d(np.asarray(control.dcgain(cl[0, 0]), dtype=float))
+    return step_metrics(
+        t, y0, final_value=float(dc[0, 0]), initial_value=float(y0[0]), reference=1.0,
+        settling_band=band, interpolation="linear",
+    )
 
 
 def _times(value: Any, k: float) -> Any:
@@ -255,23 +325,30 @@ def locus_config(locus: Locus, d: Any, values: Mapping[str, Any], k: float, text
         span = max(1.1, float(np.max(np.abs(pts))) * 1.1 if pts.size else 1.1)
         view = [-span, span, -span, span]
     else:
-        # around the closed-loop poles of the design; far open-loop poles and zeros may fall outside
+        # around the dominant closed-loop poles of the design (within 20× of the slowest): a pole
+        # a hundred times faster (the motor's electrical pole) would squash the ones that matter;
+        # far poles and zeros may fall outside (the text under the locus lists every pole)
         ref = np.concatenate([lp.poles(1.0), now])
-        r = max(float(np.max(np.abs(ref))), 1e-3) * 1.6
+        mags = np.abs(ref)
+        slow = float(np.min(mags[mags > 1e-9])) if np.any(mags > 1e-9) else 1.0
+        ref = ref[mags <= 20.0 * slow]
+        r = max(float(np.max(np.abs(ref))) if ref.size else slow, 1e-3) * 1.6
         near = pts[np.abs(pts) <= 3 * r]
         lo = min(float(np.min(near.real)) * 1.1, -0.25 * r)
         hi = max(float(np.max(near.real)) * 1.1 + 0.05 * r, 0.25 * r)
         im = max(float(np.max(np.abs(near.imag))) * 1.25, 0.8 * r)
         view = [lo, hi, -im, im]
-    omega: dict[str, float] = {}
-    if not discrete:
-        po = values.get("po")
-        if po is not None and 0 < float(po) < 100:
-            z = zeta_from_overshoot(float(po))
-            omega["slope"] = math.sqrt(1 - z**2) / z
-        if values.get("ts") is not None:
-            omega["sigma"] = 4.0 / float(values["ts"])
-    xy = lambda a: [[float(p.real), float(p.imag)] for p in np.asarray(a)]  # noqa: E731
+    omega: dict[str, Any] = {}
+    po = values.get("po")
+    if po is not None and 0 < float(po) < 100:
+        z = zeta_from_overshoot(float(po))
+        omega["slope"] = math.sqrt(1 - z**2) / z
+    if values.get("ts") is not None:
+        omega["sigma"] = 4.0 / float(values["ts"])
+    if discrete and omega:  # Ω mapped into the z-plane by z = e^{sT}
+        T_s = float(lp.sample_time or 0.0)
+        omega = {"inside": xy_list(z_region(omega.get("slope"), omega.get("sigma"), T_s))}
+    xy = xy_list
     return {
         "view": view,
         "gains": GAINS.tolist(),
@@ -287,3 +364,24 @@ def locus_config(locus: Locus, d: Any, values: Mapping[str, Any], k: float, text
         "y_label": "Im z" if discrete else "Im s [rad/s]",
         "text": text,
     }
+
+
+def xy_list(a: Any) -> list[list[float]]:
+    """Complex points as [[re, im], …] for the view."""
+    return [[float(p.real), float(p.imag)] for p in np.asarray(a, dtype=complex).ravel()]
+
+
+def z_region(slope: float | None, sigma: float | None, T: float, n: int = 120) -> np.ndarray:
+    """The boundary of Ω in the z-plane: the s-plane region Re s ≤ −σ, |Im s| ≤ slope·|Re s|
+    (the damping cone of PO and the decay of ts) within the primary strip |Im s| ≤ π/T, mapped by
+    z = e^{sT} — inside the circle |z| = e^{−σT}, within the logarithmic spiral of the cone.
+    A closed polygon, counter-clockwise from the positive real axis."""
+    s0 = max(float(sigma or 0.0), 1e-9 / T)
+    far = max(s0 * 1.01, 7.0 / T)  # e^{−7} ≈ 0.001: Ω's far end is the origin to drawing precision
+    re = -np.geomspace(s0, far, n)
+    cap = math.pi / T
+    im = np.full_like(re, cap) if slope is None else np.minimum(slope * np.abs(re), cap)
+    upper = re + 1j * im
+    edge = -s0 + 1j * np.linspace(-im[0], im[0], max(8, n // 4))  # the decay line Re s = −σ
+    s = np.concatenate([edge, upper, np.conj(upper[::-1])])
+    return np.exp(s * T)

@@ -160,11 +160,9 @@ def lab_scenario(scn: Any, *, name: str = "") -> LabSetup:
     """The :class:`~pendulab.lab.LabScenario` of a validated scenario (see the module docstring)."""
     from pendulab.lab import LabScenario, Supervisor
     from pendulab.scenario import build
-    from pendulab.web.kernels import LOAD_LOCK
 
     try:
-        with LOAD_LOCK:
-            built = build(scn)
+        built = build(scn)
     except PendulabError as exc:
         raise ScenarioError(str(exc)) from None
     kw = dict(built.simulator_kwargs)

@@ -7,7 +7,7 @@ from typing import Any
 from nicegui.element import Element
 
 
-class LabView(Element, component="lab_view.js"):
+class LabView(Element, component="lab_view.js", dependencies=["svg_kit.js"]):
     """The live view: animation (SVG, or the 3-D scene placed inside it) and strip charts.
 
     ``run_method("frame", payload)`` feeds it one frame (:func:`pendulab.web.view.frame_payload`);
@@ -21,7 +21,7 @@ class LabView(Element, component="lab_view.js"):
         self.classes("w-full")
 
 
-class RootLocus(Element, component="root_locus.js"):
+class RootLocus(Element, component="root_locus.js", dependencies=["svg_kit.js"]):
     """The draggable root locus of a single-loop design (:func:`pendulab.web.locus.locus_config`).
 
     It emits ``drag`` with ``{"s": [re, im], "final": bool}`` (a point of the locus under the

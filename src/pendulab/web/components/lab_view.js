@@ -10,27 +10,9 @@
 // extent [xmin, xmax, ymin, ymax] (m), track {x_max}, plate {half, rb}, draggable, charts [...],
 // window (s), scene {id, links: [{object, from, to}], bodies: [{object, at}]} for the 3-D view.
 
-const SVGNS = "http://www.w3.org/2000/svg";
+import { niceStep, svg, tickText as fmt } from "svg_kit";
+
 const COLORS = ["#1f5f8b", "#c0392b", "#2e8b57", "#8e44ad", "#d35400", "#16a085", "#7f8c8d", "#2c3e50"];
-
-function svg(tag, attrs, parent) {
-  const el = document.createElementNS(SVGNS, tag);
-  for (const [k, v] of Object.entries(attrs || {})) el.setAttribute(k, v);
-  if (parent) parent.appendChild(el);
-  return el;
-}
-
-function niceStep(span, n) {
-  const raw = span / Math.max(n, 1);
-  const mag = Math.pow(10, Math.floor(Math.log10(raw)));
-  const f = raw / mag;
-  return (f < 1.5 ? 1 : f < 3 ? 2 : f < 7 ? 5 : 10) * mag;
-}
-
-function fmt(v, step) {
-  const d = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
-  return v.toFixed(Math.min(d, 6));
-}
 
 // -- strip chart --------------------------------------------------------------------------------
 class Strip {

@@ -4,7 +4,8 @@
 //
 // config (from pendulab.web.locus.locus_config): view [re0, re1, im0, im1], gains [k_i], branches
 // [[[re, im] per k_i] per branch], open [[re, im]], zeros [[re, im]], fixed [[re, im]], poles
-// [[re, im]], k, discrete, omega {slope, sigma, circle}, x_label, y_label, text.
+// [[re, im]], k, discrete, omega {slope, sigma} (s-plane) or {inside: [[re, im]]} (the z-plane's Ω
+// as a polygon), x_label, y_label, text.
 //
 // While dragging, the view snaps to the nearest sampled point of the locus and shows every pole at
 // that sample's gain at once (no round trip); it emits `drag` {s: [re, im], final} at most every
@@ -14,27 +15,13 @@
 // double it, Home goes back to the design (k = 1); each emits `gain` {k}.  Requests carry a number
 // (seq); `set` names the last one it answers (window.pendulabLocus.answered).
 
-const SVGNS = "http://www.w3.org/2000/svg";
+import { niceStep, svg, tickText } from "svg_kit";
+
 const COLORS = ["#1f5f8b", "#2e8b57", "#8e44ad", "#d35400", "#16a085", "#7f8c8d", "#2c3e50", "#b7950b"];
 const PAD = { left: 58, right: 14, top: 14, bottom: 40 };
 
-function svg(tag, attrs, parent) {
-  const el = document.createElementNS(SVGNS, tag);
-  for (const [k, v] of Object.entries(attrs || {})) el.setAttribute(k, v);
-  if (parent) parent.appendChild(el);
-  return el;
-}
-
-function niceStep(span, n) {
-  const raw = span / Math.max(n, 1);
-  const mag = Math.pow(10, Math.floor(Math.log10(raw)));
-  const f = raw / mag;
-  return (f < 1.5 ? 1 : f < 3 ? 2 : f < 7 ? 5 : 10) * mag;
-}
-
 function label(v, step) {
-  const d = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
-  return v.toFixed(Math.min(d, 6)).replace("-", "−");
+  return tickText(v, step).replace("-", "−");
 }
 
 export default {
@@ -71,13 +58,23 @@ export default {
   },
   methods: {
     // -- geometry --------------------------------------------------------------------------------
+    view() {
+      // the z-plane at one scale on both axes (the unit circle a circle); the s-plane as configured
+      if (!this.cfg.discrete) return this.cfg.view;
+      const [x0, x1, y0, y1] = this.cfg.view;
+      const [w, h] = this.size();
+      const pw = w - PAD.left - PAD.right, ph = h - PAD.top - PAD.bottom;
+      const u = Math.max((x1 - x0) / pw, (y1 - y0) / ph);
+      const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+      return [cx - (u * pw) / 2, cx + (u * pw) / 2, cy - (u * ph) / 2, cy + (u * ph) / 2];
+    },
     size() {
       const r = this.$refs.svg.getBoundingClientRect();
       return [Math.max(r.width, 200), Math.max(r.height, 160)];
     },
     px(p) {
       const [w, h] = this.size();
-      const [x0, x1, y0, y1] = this.cfg.view;
+      const [x0, x1, y0, y1] = this.view();
       return [
         PAD.left + ((p[0] - x0) / (x1 - x0)) * (w - PAD.left - PAD.right),
         PAD.top + ((y1 - p[1]) / (y1 - y0)) * (h - PAD.top - PAD.bottom),
@@ -85,7 +82,7 @@ export default {
     },
     fromPx(x, y) {
       const [w, h] = this.size();
-      const [x0, x1, y0, y1] = this.cfg.view;
+      const [x0, x1, y0, y1] = this.view();
       return [
         x0 + ((x - PAD.left) / (w - PAD.left - PAD.right)) * (x1 - x0),
         y1 - ((y - PAD.top) / (h - PAD.top - PAD.bottom)) * (y1 - y0),
@@ -98,7 +95,7 @@ export default {
       el.setAttribute("viewBox", `0 0 ${w} ${h}`);
       while (el.firstChild) el.removeChild(el.firstChild);
       const cfg = this.cfg;
-      const [x0, x1, y0, y1] = cfg.view;
+      const [x0, x1, y0, y1] = this.view();
       const defs = svg("defs", {}, el);
       const clip = svg("clipPath", { id: "pl-locus-clip" }, defs);
       svg("rect", { x: PAD.left, y: PAD.top, width: w - PAD.left - PAD.right, height: h - PAD.top - PAD.bottom }, clip);
@@ -127,7 +124,7 @@ export default {
         const [ex] = this.px([1, 0]);
         const [, ey] = this.px([0, 1]);
         svg("ellipse", { cx, cy, rx: Math.abs(ex - cx), ry: Math.abs(cy - ey), fill: "none", stroke: "#2c3e50",
-          "stroke-dasharray": "4 3" }, plot);
+          "stroke-dasharray": "4 3", "data-unit-circle": "1" }, plot);
       }
       svg("text", { x: (PAD.left + w - PAD.right) / 2, y: h - 6, "text-anchor": "middle" }, ticks).textContent = cfg.x_label;
       const yl = svg("text", { x: 14, y: (PAD.top + h - PAD.bottom) / 2, "text-anchor": "middle",
@@ -163,7 +160,7 @@ export default {
     },
     drawOmega(g) {
       const om = this.cfg.omega || {};
-      const [x0, x1, y0, y1] = this.cfg.view;
+      const [x0, x1, y0, y1] = this.view();
       const shade = { fill: "rgba(192, 57, 43, 0.10)", stroke: "none" };
       const poly = (pts) => svg("polygon", { points: pts.map((p) => this.px(p).join(",")).join(" "), ...shade }, g);
       if (om.slope) {  // outside the damping cone |Im| ≤ slope·|Re|, Re < 0
@@ -172,6 +169,11 @@ export default {
         poly([[0, 0], [-big, -om.slope * big], [-big, -big], [big, -big], [big, 0]]);
       }
       if (om.sigma) poly([[-om.sigma, y0 - 1], [-om.sigma, y1 + 1], [x1 + 1, y1 + 1], [x1 + 1, y0 - 1]]);
+      if (om.inside) {  // the z-plane: Ω is a closed region (e^{sT} of the s-plane one), shade the rest
+        const [w, h] = this.size();
+        const ring = om.inside.map((p) => this.px(p).map((v) => v.toFixed(1)).join(",")).join("L");
+        svg("path", { d: `M0,0H${w}V${h}H0ZM${ring}Z`, "fill-rule": "evenodd", "data-omega": "inside", ...shade }, g);
+      }
     },
     drawPoles(poles) {
       const g = this.marks;

@@ -83,6 +83,8 @@ def response_of(d: Any, plant: Any) -> dict[str, Any]:
     u_name = plant.input_names[0]
     u_idx = outs.index(u_name) if u_name in outs else None
     poles = np.asarray(d.poles)
+    if d.discrete:  # the decay rates of the z-plane poles: σ = −ln|z| / T
+        poles = np.log(np.maximum(np.abs(poles), 1e-300)) / float(d.sample_time)
     slow = min((abs(p.real) for p in poles if abs(p.real) > 1e-9), default=1.0)
     T_end = float(min(max(8.0 / slow, 0.5), 60.0))
     reference = d.response is not None or any(n.startswith(("r", "x_c_d")) for n in cl.input_labels)
@@ -252,12 +254,12 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
     """|T|, |L| (dB) and ∠L (deg) over ω with the margins of L = T/(1 − T) marked."""
     import control
 
-    from pendulab.analysis.linear import stability_margins
+    from pendulab.web.locus import loop_margins
 
     cl = d.closed_loop
-    T = control.ss2tf(cl[0, 0]) if not d.discrete else control.ss2tf(cl[0, 0])
+    T = control.ss2tf(cl[0, 0])
     L = control.minreal(T / (1 - T), verbose=False)
-    m = stability_margins(L)
+    m = loop_margins(L)
     poles = np.concatenate([np.atleast_1d(control.poles(T)), np.atleast_1d(control.zeros(T))])
     mags = [abs(p) for p in poles if abs(p) > 1e-9] or [1.0]
     w = np.geomspace(min(mags) / 100, max(mags) * 100, 600)
@@ -620,24 +622,24 @@ class DesignPage:
     def _design(self, raw: Mapping[str, Any], T: float | None) -> tuple[Any, Any, dict[str, Any], Any]:
         from pendulab.design.registry import METHODS, design
         from pendulab.plants import get_plant
-        from pendulab.web.kernels import LOAD_LOCK
 
         m = METHODS[self.method]
-        with LOAD_LOCK:
-            preset = self.preset or (m.example.preset if self.plant_name == m.example.plant else None)
-            plant = get_plant(self.plant_name, preset=preset)
-            if self.plant_name == m.example.plant and m.example.parameters and not self.preset:
-                plant = plant.with_params(**m.example.parameters)
+        preset = self.preset or (m.example.preset if self.plant_name == m.example.plant else None)
+        plant = get_plant(self.plant_name, preset=preset)
+        if self.plant_name == m.example.plant and m.example.parameters and not self.preset:
+            plant = plant.with_params(**m.example.parameters)
         full = m.check(raw, label=lambda p: p.spelling)
         d = design(self.method, plant, full, sample_time=T, checked=False)
         locus: Any = None
         if m.family == SINGLE_LOOP:
-            from pendulab.web.locus import locus_of
+            from pendulab.web.locus import at_gain, locus_of
 
             try:
-                locus = locus_of(d, plant)
+                locus = locus_of(d, plant, sample_time=T)
             except PendulabError as exc:  # no locus: the reason is shown in its place
                 locus = exc
+            if T is not None and not d.discrete and not isinstance(locus, PendulabError):
+                d = at_gain(d, plant, 1.0, sample_time=T)  # the sampled-data loop the locus draws
         return d, plant, full, locus
 
     def _problem(self, message: str) -> None:

@@ -51,12 +51,10 @@ def thumbnail(name: str) -> Thumb:
         return got
     from pendulab.scenario import build
     from pendulab.sim.plot import plot_annotations
-    from pendulab.web.kernels import LOAD_LOCK
 
     scn = current().catalog.load(name)
-    with LOAD_LOCK:
-        built = build(scn)
-        traj = built.simulate()
+    built = build(scn)
+    traj = built.simulate()
     ann = plot_annotations(built)
     plant = built.plant
     refs = ann["references"]

@@ -62,11 +62,9 @@ class PlantsPage:
 
     def plant(self) -> Any:
         from pendulab.plants import get_plant
-        from pendulab.web.kernels import LOAD_LOCK
 
-        with LOAD_LOCK:
-            p = get_plant(self.name, preset=self.preset)
-            return p.with_params(**self.edits) if self.edits else p
+        p = get_plant(self.name, preset=self.preset)
+        return p.with_params(**self.edits) if self.edits else p
 
     def build(self) -> None:
         from pendulab.plants import PLANTS
@@ -264,12 +262,10 @@ class PlantsPage:
         if inp is None:
             return
         from pendulab.plants import get_plant
-        from pendulab.web.kernels import LOAD_LOCK
 
         try:
             v = number(inp.value, f"parameter {name}")
-            with LOAD_LOCK:
-                base = get_plant(self.name, preset=self.preset)
+            base = get_plant(self.name, preset=self.preset)
             current = {**self.edits, name: v}
             base.with_params(**current)  # the plant's own checks: ranges and cross-field rules
         except PendulabError as exc:
