@@ -83,3 +83,17 @@ def test_mutations_change_a_copy_and_say_what_they_did() -> None:
         assert len(what) == 1
         seen.add(what[0].split(" ")[0])
     assert {"del", "a", "t.b", "t.d"} & seen
+
+
+def test_a_lab_case_checks_the_options_and_does_not_serve() -> None:
+    """``pendulab lab`` (the garbage generator put the command first, with no argument) served
+    until the case's time limit (campaign seed 2026, cli case 1616): a case runs everything the
+    command does before serving, and its bad options are clean errors."""
+    from pendulab.errors import LabError
+    from pendulab.fuzz.cli import run_cli
+
+    run_cli(["lab"])  # returns: nothing is served
+    with pytest.raises(LabError, match="--port"):
+        run_cli(["lab", "--port", "70000"])
+    with pytest.raises(LabError, match="--idle-timeout"):
+        run_cli(["lab", "--idle-timeout", "nan"])

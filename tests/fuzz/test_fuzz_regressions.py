@@ -83,3 +83,42 @@ def test_a_huge_gain_with_saturation_ends_quickly() -> None:
             run_scenario(load_scenario(doc))
         except ScenarioError as exc:
             assert "K" in str(exc) or "gain" in str(exc)
+
+
+def test_a_plot_with_a_limit_far_beyond_the_data_is_drawn(tmp_path: Path) -> None:
+    """``pendulab simulate … --plot run.png`` with a watchdog limit of 1e308 ended in "internal
+    error: ValueError: Axis limits cannot be NaN or Inf" (the axis was stretched to ±1e308 and its
+    padding overflowed; fuzz campaign, cli seed 2026 case 1254): the limit is named off scale."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    doc = tomllib.loads((EXAMPLES / "thesis_sip_lqg_encoders.toml").read_text())
+    doc["limits"][0]["magnitude"] = 1e308
+    doc["duration"] = 0.5
+    path = tmp_path / "scenario.toml"
+    from pendulab.fuzz.scenarios import to_toml
+
+    path.write_text(to_toml(doc) or "")
+    with _bounded(120), contextlib.redirect_stdout(io.StringIO()):
+        status = main(["simulate", str(path), "--plot", str(tmp_path / "run.png")])
+    assert status == 0 and (tmp_path / "run.png").stat().st_size > 0
+
+    from pendulab.sim.plot import OFF_SCALE, _shade
+
+    fig, ax = plt.subplots()
+    data = [-0.1, 0.2]
+    _shade(ax, data, -1e308, 1e308, "red", "limit")
+    lo, hi = ax.get_ylim()
+    assert -0.2 < lo < -0.1 and 0.2 < hi < 0.3  # the data's range with its 8 % margins
+    assert [t.get_text() for t in ax.texts] == ["limit -1e+308, 1e+308 off scale"]
+    _shade(ax, data, -0.25, 0.2 + OFF_SCALE * 0.3 + 1.0, "red", "limit")  # one near, one far
+    assert len(ax.patches) == 1 and ax.get_ylim()[0] < -0.25
+    assert ax.texts[-1].get_text() == f"limit {0.2 + OFF_SCALE * 0.3 + 1.0:.3g} off scale"
+    fig2, ax2 = plt.subplots()
+    _shade(ax2, [0.0, 0.0], -0.3, 1e308, "red", "limit")  # flat data: the limit near it is drawn
+    assert len(ax2.patches) == 1 and -0.4 < ax2.get_ylim()[0] < -0.3
+    assert ax2.texts[-1].get_text() == "limit 1e+308 off scale"
+    plt.close(fig2)
+    plt.close(fig)

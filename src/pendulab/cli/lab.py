@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 HELP = """examples:
   pendulab lab                               serve http://127.0.0.1:8080 (this machine only)
@@ -69,7 +70,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def serve_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The checked keyword arguments of :func:`pendulab.web.app.serve` from the parsed options
+    (a :class:`~pendulab.errors.LabError` names a bad one) — everything ``run`` does but serve."""
     from ..errors import LabError
 
     if not 0 <= args.port <= 65535:
@@ -80,9 +83,7 @@ def run(args: argparse.Namespace) -> int:
         raise LabError(f"--idle-timeout {args.idle_timeout} s must be > 0")
     if args.token is not None and len(args.token) < 8:
         raise LabError("--token must be at least 8 characters")
-    from ..web.app import serve
-
-    serve(
+    return dict(
         host=args.host,
         port=args.port,
         token=args.token,
@@ -94,4 +95,11 @@ def run(args: argparse.Namespace) -> int:
         warm=args.warm,
         say=lambda s: print(s, flush=True),
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    options = serve_options(args)
+    from ..web.app import serve
+
+    serve(**options)
     return 0

@@ -347,6 +347,13 @@ def run_cli(argv: list[str]) -> None:
     run = getattr(args, "run", None)
     if run is None:
         return  # prints the help, exit 2
+    if getattr(args, "command", None) == "lab":
+        # a server runs until it is stopped: a case checks everything the command does before it
+        # serves (the web's own input is the "web" target's)
+        from pendulab.cli.lab import serve_options
+
+        serve_options(args)
+        return
     status = run(args)
     ok = (0, 1) if getattr(args, "command", None) == "reproduce" else (0,)
     if status == 2:

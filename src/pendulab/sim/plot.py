@@ -11,32 +11,56 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from pendulab.errors import UnknownNameError, did_you_mean
+from pendulab.errors import SQUARE_SAFE, UnknownNameError, did_you_mean
 
 LIMIT_COLOR, SATURATION_COLOR = "#c0392b", "#e67e22"
 
 
+#: a limit further beyond the data than this many times the data's scale (its span, or its size
+#: when flat) is named on the axis, not drawn: the curve would be a flat line at the bottom of an
+#: axis stretched to the limit (and a limit of 1e308 overflows the axis' range)
+OFF_SCALE = 100.0
+
+
 def _shade(a: Any, data: Any, lo: float | None, hi: float | None, color: str, label: str) -> None:
-    """Shade y < lo and y > hi on axis ``a``; the y range covers ``data`` and both limits."""
+    """Shade y < lo and y > hi on axis ``a``; the y range covers ``data`` and the limits near it.
+
+    A limit more than :data:`OFF_SCALE` times the data's scale beyond the data is named in a
+    note on the axis ("limit 1e+308 off scale") instead of stretching the axis to it.
+    """
     import numpy as np
 
     vals = np.asarray(data, dtype=float)
     vals = vals[np.isfinite(vals)]
+    d0, d1 = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 0.0)
+    # half the data's scale: its span, or its size when it is flat (halves keep the sums finite);
+    # data that are all zero take the nearest limit's size
     edges = [e for e in (lo, hi) if e is not None and math.isfinite(e)]
-    y0 = min([*edges, float(vals.min()) if vals.size else 0.0])
-    y1 = max([*edges, float(vals.max()) if vals.size else 0.0])
-    pad = 0.08 * max(y1 - y0, 1e-12)
+    scale = max(d1 / 2 - d0 / 2, abs(d0) / 2, abs(d1) / 2) or min((abs(e) / 2 for e in edges), default=0.0)
+    near: list[float] = []
+    far: list[float] = []
+    for e in edges:
+        off = max(d0 / 2 - e / 2, e / 2 - d1 / 2)  # half the distance beyond the data (<= 0: inside)
+        # beyond SQUARE_SAFE, an axis' transform overflows whatever the data
+        (far if off > OFF_SCALE * scale or abs(e) > SQUARE_SAFE else near).append(e)
+    y0, y1 = min([*near, d0]), max([*near, d1])
+    pad = 0.16 * max(y1 / 2 - y0 / 2, 1e-12)  # 8 % of the span
     y0, y1 = y0 - pad, y1 + pad
     a.set_ylim(y0, y1)
     first = True
     for edge, end in ((hi, y1), (lo, y0)):
-        if edge is None or not math.isfinite(edge):
+        if edge is None or edge not in near:
             continue
         a.axhspan(
             min(edge, end), max(edge, end), color=color, alpha=0.13, lw=0, label=label if first else None
         )
         a.axhline(edge, color=color, lw=0.8, ls="--", alpha=0.8)
         first = False
+    if far:
+        a.text(
+            0.99, 0.03, f"{label} {', '.join(f'{e:.3g}' for e in far)} off scale",
+            transform=a.transAxes, ha="right", va="bottom", fontsize="small", color=color,
+        )
 
 
 def plot_trajectory(
