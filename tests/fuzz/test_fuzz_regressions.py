@@ -9,6 +9,7 @@ run that never ended (a gain of 1e30 with saturation on).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import faulthandler
 import io
 import sys
@@ -121,4 +122,32 @@ def test_a_plot_with_a_limit_far_beyond_the_data_is_drawn(tmp_path: Path) -> Non
     assert len(ax2.patches) == 1 and -0.4 < ax2.get_ylim()[0] < -0.3
     assert ax2.texts[-1].get_text() == "limit 1e+308 off scale"
     plt.close(fig2)
+    plt.close(fig)
+
+
+def test_a_reference_of_1e308_is_refused_and_a_diverged_plot_is_drawn() -> None:
+    """``simulate`` of the DC motor with ``reference = 1e308`` ran, and ``--plot`` ended in
+    "internal error: OverflowError: cannot convert float infinity to integer" in matplotlib's
+    ticks (campaign seed 2026, cli case 3801): a signal's level is bounded like a state (≤ 1e150),
+    and values beyond that (a run that diverged) are left off the axis, which says so."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    doc = _example("slides_dc_motor_integral_b05.toml")
+    doc["reference"] = 1e308
+    with _bounded(120), pytest.raises(ScenarioError, match=r"reference.*1e\+308.*≤ 1e\+150"):
+        run_scenario(load_scenario(doc))
+
+    from pendulab.scenario import build
+
+    traj = build(load_scenario(_example("thesis_sip_lqr.toml"))).simulate(duration=0.05)
+    x = traj.x.copy()
+    x[-5:, 0] = [1e200, -1e300, 1e308, 2.0, -3.0]  # a run that diverged
+    fig = type(traj).plot(dataclasses.replace(traj, x=x))
+    fig.savefig(io.BytesIO(), format="png")  # the ticks are drawn
+    lo, hi = fig.axes[0].get_ylim()
+    assert -10 < lo < hi < 10
+    assert "values beyond ±1e+150 off scale" in [t.get_text() for t in fig.axes[0].texts]
     plt.close(fig)

@@ -22,16 +22,45 @@ LIMIT_COLOR, SATURATION_COLOR = "#c0392b", "#e67e22"
 OFF_SCALE = 100.0
 
 
+def _in_view(data: Any) -> Any:
+    """The finite values of ``data`` within ±1e150 (:data:`~pendulab.errors.SQUARE_SAFE`): what
+    an axis can show (matplotlib's ticks overflow on a range near ±1e308)."""
+    import numpy as np
+
+    vals = np.asarray(data, dtype=float).ravel()
+    return vals[np.isfinite(vals) & (np.abs(vals) <= SQUARE_SAFE)]
+
+
+def _keep_in_view(a: Any, data: Any) -> None:
+    """When ``data`` has values beyond ±1e150 (a run that diverged), the axis shows the rest and
+    says so ("values beyond ±1e+150 off scale") instead of failing to draw."""
+    import numpy as np
+
+    vals = np.asarray(data, dtype=float).ravel()
+    vals = vals[np.isfinite(vals)]
+    if not vals.size or np.max(np.abs(vals)) <= SQUARE_SAFE:
+        return
+    shown = _in_view(vals)
+    y0, y1 = (float(shown.min()), float(shown.max())) if shown.size else (-1.0, 1.0)
+    pad = 0.16 * max(y1 / 2 - y0 / 2, 1e-12)
+    lo, hi = a.get_ylim()
+    lo = y0 - pad if not -SQUARE_SAFE <= lo else lo
+    hi = y1 + pad if not hi <= SQUARE_SAFE else hi
+    a.set_ylim(lo, hi)
+    a.text(
+        0.01, 0.03, f"values beyond ±{SQUARE_SAFE:g} off scale",
+        transform=a.transAxes, ha="left", va="bottom", fontsize="small", color=LIMIT_COLOR,
+    )
+
+
 def _shade(a: Any, data: Any, lo: float | None, hi: float | None, color: str, label: str) -> None:
     """Shade y < lo and y > hi on axis ``a``; the y range covers ``data`` and the limits near it.
 
     A limit more than :data:`OFF_SCALE` times the data's scale beyond the data is named in a
     note on the axis ("limit 1e+308 off scale") instead of stretching the axis to it.
     """
-    import numpy as np
 
-    vals = np.asarray(data, dtype=float)
-    vals = vals[np.isfinite(vals)]
+    vals = _in_view(data)
     d0, d1 = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 0.0)
     # half the data's scale: its span, or its size when it is flat (halves keep the sums finite);
     # data that are all zero take the nearest limit's size
@@ -106,9 +135,12 @@ def plot_trajectory(
         if j is not None and j < traj.r.shape[1]:
             a.plot(traj.t, traj.r[:, j], "--", color="#2c3e50", lw=1.0, label="reference")
             shown.append(traj.r[:, j])
+        if traj.y.shape[1]:
+            shown.append(traj.y[:, i])
         if n in lims:
             lo, hi = lims[n]
             _shade(a, np.concatenate(shown), lo, hi, LIMIT_COLOR, "limit")
+        _keep_in_view(a, np.concatenate(shown))
         if len(a.get_legend_handles_labels()[0]) > 1:
             a.legend(loc="best", fontsize="small")
         unit = traj.state_units[i] if i < len(traj.state_units) else ""
@@ -117,9 +149,10 @@ def plot_trajectory(
     for j, n in enumerate(traj.input_names):
         a.plot(traj.t, traj.u_cmd[:, j], "--", lw=0.8, label=f"{n} commanded")
         a.plot(traj.t, traj.u[:, j], label=f"{n} applied")
+    u = np.concatenate([traj.u_cmd.ravel(), traj.u.ravel()])
     if input_limit is not None:
-        u = np.concatenate([traj.u_cmd.ravel(), traj.u.ravel()])
         _shade(a, u, -float(input_limit), float(input_limit), SATURATION_COLOR, "saturation")
+    _keep_in_view(a, u)
     a.legend(loc="best", fontsize="small")
     units = list(input_units or [])
     label = ", ".join(traj.input_names)

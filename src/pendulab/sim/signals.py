@@ -23,13 +23,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pendulab.errors import ParameterError, ShapeError
+from pendulab.errors import SQUARE_SAFE, ParameterError, ShapeError
 
 KIND_CONST, KIND_STEP, KIND_SQUARE, KIND_SINE, KIND_RAMP, KIND_TABLE, KIND_PULSE, KIND_USER = range(8)
 ROW = 10  # target, kind, a0..a7
 
 
-def _f(value: object, name: str, *, positive: bool = False, allow_inf: bool = False) -> float:
+def _f(
+    value: object, name: str, *, positive: bool = False, allow_inf: bool = False, level: bool = False
+) -> float:
+    """``value`` as a float; ``level``: a signal's value (a reference, a force), whose magnitude
+    must be ≤ 1e150 (:data:`~pendulab.errors.SQUARE_SAFE`) as the engine's states are — the error
+    r − y, its square in a cost and a sum of terms stay finite (a reference of 1e308 ran, and its
+    plot's axis overflowed)."""
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -38,6 +44,11 @@ def _f(value: object, name: str, *, positive: bool = False, allow_inf: bool = Fa
         raise ParameterError(f"{name}={value!r} must be finite")
     if positive and v <= 0.0:
         raise ParameterError(f"{name}={value!r} must be > 0")
+    if level and abs(v) > SQUARE_SAFE:
+        raise ParameterError(
+            f"{name}={value!r} is too large: a signal's level must be ≤ {SQUARE_SAFE:g} in magnitude "
+            "(the error r − y and its square must stay finite)"
+        )
     return v
 
 
@@ -59,7 +70,7 @@ class Signal:
     label: str = ""
 
     def __add__(self, other: Signal | float) -> Signal:
-        o = other if isinstance(other, Signal) else constant(_f(other, "constant"))
+        o = other if isinstance(other, Signal) else constant(_f(other, "constant", level=True))
         return Signal(self.terms + o.terms, f"{self.label} + {o.label}")
 
     __radd__ = __add__
@@ -86,13 +97,13 @@ class Signal:
 
 def constant(value: float) -> Signal:
     """r(t) = value."""
-    v = _f(value, "value")
+    v = _f(value, "value", level=True)
     return Signal((Term(KIND_CONST, (v,)),), f"{v:g}")
 
 
 def step(amplitude: float = 1.0, t0: float = 0.0, *, initial: float = 0.0) -> Signal:
     """``initial`` before t0 (s), ``amplitude`` from t0 on."""
-    a, t, i = _f(amplitude, "amplitude"), _f(t0, "t0"), _f(initial, "initial")
+    a, t, i = _f(amplitude, "amplitude", level=True), _f(t0, "t0"), _f(initial, "initial", level=True)
     return Signal((Term(KIND_STEP, (t, i, a)),), f"step({a:g} at {t:g} s)")
 
 
@@ -109,7 +120,7 @@ def square(
     """
     if len(levels) != 2:
         raise ShapeError(f"levels={levels!r} must be (low, high)")
-    lo, hi = _f(levels[0], "levels[0]"), _f(levels[1], "levels[1]")
+    lo, hi = _f(levels[0], "levels[0]", level=True), _f(levels[1], "levels[1]", level=True)
     P = _f(period, "period", positive=True)
     d = _f(duty, "duty")
     if not 0.0 < d < 1.0:
@@ -126,14 +137,14 @@ def sine(
     t0: float = 0.0,
 ) -> Signal:
     """offset + amplitude·sin(2π f (t − t0) + phase) from t0 on (``offset`` before); f in Hz."""
-    A, fr = _f(amplitude, "amplitude"), _f(frequency, "frequency", positive=True)
-    ph, off, t = _f(phase, "phase"), _f(offset, "offset"), _f(t0, "t0")
+    A, fr = _f(amplitude, "amplitude", level=True), _f(frequency, "frequency", positive=True)
+    ph, off, t = _f(phase, "phase"), _f(offset, "offset", level=True), _f(t0, "t0")
     return Signal((Term(KIND_SINE, (A, fr, ph, off, t)),), f"sine({A:g}, {fr:g} Hz)")
 
 
 def ramp(slope: float = 1.0, t0: float = 0.0, *, offset: float = 0.0, t1: float = math.inf) -> Signal:
     """offset + slope·(min(t, t1) − t0) for t ≥ t0, ``offset`` before; slope in units/s."""
-    s, a, off = _f(slope, "slope"), _f(t0, "t0"), _f(offset, "offset")
+    s, a, off = _f(slope, "slope", level=True), _f(t0, "t0"), _f(offset, "offset", level=True)
     b = _f(t1, "t1", allow_inf=True)
     if b <= a:
         raise ParameterError(f"t1={t1!r} must be > t0={t0!r}")
@@ -145,7 +156,7 @@ def schedule(times: Sequence[float], values: Sequence[float], *, interpolate: st
     (``"linear"``); ``values[0]`` before ``times[0]``, ``values[-1]`` after the last time.
     ``times`` strictly increasing, s."""
     ts = [_f(t, f"times[{i}]") for i, t in enumerate(times)]
-    vs = [_f(v, f"values[{i}]") for i, v in enumerate(values)]
+    vs = [_f(v, f"values[{i}]", level=True) for i, v in enumerate(values)]
     if len(ts) == 0 or len(ts) != len(vs):
         raise ShapeError(f"times ({len(ts)}) and values ({len(vs)}) must be non-empty and equal length")
     if any(b <= a for a, b in zip(ts, ts[1:])):
@@ -173,7 +184,7 @@ def pulse(amplitude: float, t0: float, t1: float) -> Signal:
     a, b = _f(t0, "t0"), _f(t1, "t1")
     if b <= a:
         raise ParameterError(f"pulse end t1={t1!r} must be > t0={t0!r}")
-    amp = _f(amplitude, "amplitude")
+    amp = _f(amplitude, "amplitude", level=True)
     return Signal((Term(KIND_PULSE, (amp, a, b)),), f"pulse({amp:g}, {a:g}–{b:g} s)")
 
 
@@ -200,7 +211,7 @@ class Poke:
     t: float
 
     def __post_init__(self) -> None:
-        _f(self.delta_v, "delta_v")
+        _f(self.delta_v, "delta_v", level=True)
         if _f(self.t, "t") < 0.0:
             raise ParameterError(f"poke time t={self.t!r} must be >= 0")
 
