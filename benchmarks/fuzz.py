@@ -126,9 +126,12 @@ def main(argv: list[str] | None = None) -> int:
             target = TARGETS[name]
             from pendulab.fuzz.runner import case_rng
 
-            data = target.generate(case_rng(name, out.seed, out.index))
             print(f"  first {kind}: {out.describe()}")
-            print("    input: " + target.show(data).replace("\n", "\n           "))
+            try:
+                shown = target.show(target.generate(case_rng(name, out.seed, out.index)))
+            except Exception as exc:  # the generator's own failure: the traceback below says where
+                shown = f"(the case's input could not be generated: {exc!r})"
+            print("    input: " + shown.replace("\n", "\n           "))
             if out.traceback:
                 print("    " + out.traceback.strip().replace("\n", "\n    "))
         if tally.clean_kinds:

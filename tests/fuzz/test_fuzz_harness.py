@@ -97,3 +97,16 @@ def test_a_lab_case_checks_the_options_and_does_not_serve() -> None:
         run_cli(["lab", "--port", "70000"])
     with pytest.raises(LabError, match="--idle-timeout"):
         run_cli(["lab", "--idle-timeout", "nan"])
+
+
+def test_a_typo_of_an_integer_beyond_a_float_is_an_integer() -> None:
+    """The generator itself failed ('OverflowError: int too large to convert to float') when a
+    typo hit a value an earlier mutation had made 10**400 (seed 2026: web cases 555 and 7399,
+    scenario 2814, cli 8123) — and the campaign's report died regenerating the input."""
+    rng = np.random.default_rng(0)
+    outs = [values.typo(rng, 10**400) for _ in range(50)]
+    assert all(isinstance(v, int) and v != 0 and abs(v) > 10**90 for v in outs)
+    assert any(v < 0 for v in outs) and any(abs(v) > 10**400 for v in outs)
+    for name in ("web", "scenario", "cli"):
+        for index in {"web": (555, 7399), "scenario": (2814,), "cli": (8123,)}[name]:
+            TARGETS[name].generate(case_rng(name, 2026, index))

@@ -103,10 +103,17 @@ def extreme(rng: np.random.Generator) -> Any:
 
 
 def typo(rng: np.random.Generator, value: float) -> float:
-    """``value`` with its magnitude off by 10^k (|k| ≤ 300), its sign flipped, or both."""
+    """``value`` with its magnitude off by 10^k (|k| ≤ 300), its sign flipped, or both.
+
+    An integer beyond a float (put there by an earlier mutation) stays an integer, off by 10^k.
+    """
     k = int(rng.choice([1, 2, 3, 6, 10, 20, 30, 100, 154, 200, 300]))
     k = k if rng.random() < 0.6 else -k
-    v = float(value) if value != 0 else 1.0
+    try:
+        v = float(value) if value != 0 else 1.0
+    except OverflowError:  # the generator's own failure (seed 2026: web cases 555, 7399)
+        big = int(value) * 10**k if k > 0 else int(value) // 10**-k
+        return -big if rng.random() < 0.2 else big  # type: ignore[return-value]
     with np.errstate(over="ignore", under="ignore"):
         out = float(np.float64(v) * np.float64(10.0) ** k)
     return -out if rng.random() < 0.2 else out
