@@ -56,6 +56,12 @@ def _bounded(seconds: float) -> Iterator[None]:
         ("thesis_spg_pole_placement.toml", {"extra_poles": [-1e308, -40.0]}, "controller.extra_poles"),
         # OverflowError: cannot convert float infinity to integer (scenario/build.py _sample_ratio)
         ("slides_dc_motor_discrete_T025.toml", {"sample_time": 1e308}, "controller.sample_time"),
+        # LinAlgError: Array must not contain infs or NaNs (the swing-up's catch check: the plant
+        # ZOH-sampled at 2^31 s overflowed; campaign seed 2026, web case 988)
+        ("furuta_swingup.toml", {"sample_time": 2147483648}, "sample time is far too long"),
+        # LinAlgError: Singular matrix (the reference gain with an extra pole at −1e30, A − B K
+        # singular to working precision; campaign seed 2026, web case 1990)
+        ("thesis_spg_pole_placement.toml", {"extra_poles": [-1e30, -40.0]}, "reference gain N"),
     ],
 )
 def test_extreme_design_values_are_refused_naming_the_value(

@@ -37,6 +37,7 @@ from pendulab.errors import (
     ParameterError,
     ShapeError,
     SimulationError,
+    SolverError,
     UnknownNameError,
     did_you_mean,
     numerical,
@@ -298,17 +299,28 @@ def discretize(
     import scipy.linalg
 
     n, m = B.shape
-    if method == "zoh":
-        block = np.vstack([np.hstack([A, B]), np.zeros((m, n + m))])
-        e = scipy.linalg.expm(T * block)
-        out = (e[:n, :n], e[:n, n:], C, D)
-    else:
-        alpha = 0.5 if method == "tustin" else 0.0
-        f = np.eye(n) - alpha * T * A
-        ad = scipy.linalg.solve(f, np.eye(n) + (1.0 - alpha) * T * A)
-        bd = scipy.linalg.solve(f, T * B)
-        cd = scipy.linalg.solve(f.T, C.T).T
-        out = (ad, bd, cd, D + alpha * (C @ bd))
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is checked for below
+        if method == "zoh":
+            block = np.vstack([np.hstack([A, B]), np.zeros((m, n + m))])
+            e = scipy.linalg.expm(T * block)
+            out = (e[:n, :n], e[:n, n:], C, D)
+        else:
+            alpha = 0.5 if method == "tustin" else 0.0
+            f = np.eye(n) - alpha * T * A
+            ad = scipy.linalg.solve(f, np.eye(n) + (1.0 - alpha) * T * A)
+            bd = scipy.linalg.solve(f, T * B)
+            cd = scipy.linalg.solve(f.T, C.T).T
+            out = (ad, bd, cd, D + alpha * (C @ bd))
+    if not all(np.isfinite(m_).all() for m_ in out):
+        # e^{λT} of an unstable (or a very fast) pole overflows: the plant at the controller's
+        # sample time 2^31 s (the fuzz campaign, seed 2026) — a discrete law cannot exist there
+        lam = np.linalg.eigvals(A) if np.isfinite(A).all() else np.array([np.nan])
+        grow = float(np.max(np.abs(lam.real))) if np.isfinite(lam).all() and lam.size else float("nan")
+        raise SolverError(
+            f"discretizing by {method!r} at T = {T:g} s gives non-finite matrices (a pole with "
+            f"|Re λ| = {grow:.4g} 1/s grows by e^(|Re λ| T) beyond a float in one sample): "
+            "the sample time is far too long for this system"
+        )
     return tuple(np.ascontiguousarray(m_, dtype=np.float64) for m_ in out)  # type: ignore[return-value]
 
 

@@ -194,7 +194,10 @@ def pole_placement_from_specs(
     placed = place_poles(A=a, B=b, poles=desired, method=method)
     K = placed.gain("K")
     Acl = a - b @ K
-    dc_den = float((c @ np.linalg.solve(Acl, b))[0, 0])
+    with numerical(f"the reference gain N of the loop with the poles {desired.tolist()}", error=DesignError):
+        # poles far apart (an extra pole at −1e30, fuzz campaign seed 2026) make A − B K singular
+        # to working precision
+        dc_den = float((c @ np.linalg.solve(Acl, b))[0, 0])
     if dc_den == 0.0:
         raise DesignError("the output has zero DC gain from the input: no reference gain N exists")
     N = -1.0 / dc_den
