@@ -12,8 +12,11 @@ second.  The first call's cost is reported twice: with this machine's caches (lo
 kernel) and, in a subprocess with empty caches, cold (generating and compiling the plant's code).
 
 The floor: a hand-specialized scalar numba loop of the same workload (the SIP's equations written
-out with scalars, u = −K x, RK4, states recorded at every step) is timed in the same run, for one
-run and for the Monte Carlo on as many threads as the engine uses; the targets (issue 15) are the
+out with scalars, u = −K x, RK4, peak |x|) is timed in the same run, for one run and for the Monte
+Carlo on as many threads as the engine uses.  It is a fair peer: for one run it returns what the
+user gets from the engine — fresh arrays of t, x and u at every step (x is y here, and u the
+command: no saturation in this workload, nor in the engine's run) — and for the Monte Carlo what
+the batch keeps, the final state and peak |x| (no rows); the targets (issue 15) are the
 engine's single run within 1.5× of it, its overhead around the compiled loop ≤ 0.5 ms (a
 one-step simulate: set-up, one step, the Trajectory), and its Monte Carlo ≥ 2× the hand loop's
 throughput.  Peak memory (max RSS) is reported: growing with the run count would be a leak.
@@ -59,55 +62,76 @@ X0 = np.array([0.0, 0.1, 0.0, 0.0])
 # integrate the same model; main() checks that they agree to 1e-9.
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def hand_run(x0, K, d, dt, n, X):  # type: ignore[no-untyped-def]
-    """One run: X[k] = state at step k (n + 1 rows); returns peak |x| (4,)."""
-    x, a, v, w = x0[0], x0[1], x0[2], x0[3]
-    k0, k1, k2, k3 = K[0], K[1], K[2], K[3]
-    d0, d1, d2, d3, d4, d5, d6, d7 = d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7]
-    pk = np.abs(x0)
-    X[0, 0], X[0, 1], X[0, 2], X[0, 3] = x, a, v, w
-    for k in range(n):
-        # stage 1..4: (ẋ, α̇, ẍ, α̈) at (x, a, v, w) with u = −K x
-        sx, sa, sv, sw = x, a, v, w
-        acc_x, acc_a, acc_v, acc_w = 0.0, 0.0, 0.0, 0.0
-        for st in range(4):
-            u = -(k0 * sx + k1 * sa + k2 * sv + k3 * sw)
-            c0 = d1 * math.cos(sa)
-            s1 = math.sin(sa)
-            f0 = s1 * d1 * (sw * sw) + d3 * sv + d4 * u + d5 * sv
-            f1 = s1 * d7 + d6 * sw
-            l_ = c0 / d0
-            a11 = d2 - l_ * c0
-            b1 = f1 - l_ * f0
-            aw = b1 / a11
-            av = (f0 - c0 * aw) / d0
-            wt = 1.0 if (st == 0 or st == 3) else 2.0
-            acc_x += wt * sv
-            acc_a += wt * sw
-            acc_v += wt * av
-            acc_w += wt * aw
-            h = 0.5 * dt if st < 2 else dt
-            if st < 3:
-                sx, sa, sv, sw = x + h * sv, a + h * sw, v + h * av, w + h * aw
-        x += dt / 6.0 * acc_x
-        a += dt / 6.0 * acc_a
-        v += dt / 6.0 * acc_v
-        w += dt / 6.0 * acc_w
-        X[k + 1, 0], X[k + 1, 1], X[k + 1, 2], X[k + 1, 3] = x, a, v, w
-        pk[0] = max(pk[0], abs(x))
-        pk[1] = max(pk[1], abs(a))
-        pk[2] = max(pk[2], abs(v))
-        pk[3] = max(pk[3], abs(w))
-    return pk
+def _make_hand_run(record: bool):  # type: ignore[no-untyped-def]
+    """The hand loop, with (one run: what the user gets) or without (Monte Carlo) the rows."""
+
+    @njit(nogil=True, error_model="numpy")
+    def hand_run(x0, K, d, dt, n, X, U):  # type: ignore[no-untyped-def]
+        """One run: X[k], U[k] = state and input at step k (n + 1 rows, if recording); returns
+        the final state and peak |x| (4,)."""
+        x, a, v, w = x0[0], x0[1], x0[2], x0[3]
+        k0, k1, k2, k3 = K[0], K[1], K[2], K[3]
+        d0, d1, d2, d3, d4, d5, d6, d7 = d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7]
+        pk = np.abs(x0)
+        for k in range(n):
+            # stage 1..4: (ẋ, α̇, ẍ, α̈) at (x, a, v, w) with u = −K x
+            sx, sa, sv, sw = x, a, v, w
+            acc_x, acc_a, acc_v, acc_w = 0.0, 0.0, 0.0, 0.0
+            for st in range(4):
+                u = -(k0 * sx + k1 * sa + k2 * sv + k3 * sw)
+                if record and st == 0:
+                    X[k, 0], X[k, 1], X[k, 2], X[k, 3] = x, a, v, w
+                    U[k, 0] = u
+                c0 = d1 * math.cos(sa)
+                s1 = math.sin(sa)
+                f0 = s1 * d1 * (sw * sw) + d3 * sv + d4 * u + d5 * sv
+                f1 = s1 * d7 + d6 * sw
+                l_ = c0 / d0
+                a11 = d2 - l_ * c0
+                b1 = f1 - l_ * f0
+                aw = b1 / a11
+                av = (f0 - c0 * aw) / d0
+                wt = 1.0 if (st == 0 or st == 3) else 2.0
+                acc_x += wt * sv
+                acc_a += wt * sw
+                acc_v += wt * av
+                acc_w += wt * aw
+                h = 0.5 * dt if st < 2 else dt
+                if st < 3:
+                    sx, sa, sv, sw = x + h * sv, a + h * sw, v + h * av, w + h * aw
+            x += dt / 6.0 * acc_x
+            a += dt / 6.0 * acc_a
+            v += dt / 6.0 * acc_v
+            w += dt / 6.0 * acc_w
+            pk[0] = max(pk[0], abs(x))
+            pk[1] = max(pk[1], abs(a))
+            pk[2] = max(pk[2], abs(v))
+            pk[3] = max(pk[3], abs(w))
+        if record:
+            X[n, 0], X[n, 1], X[n, 2], X[n, 3] = x, a, v, w
+            U[n, 0] = -(k0 * x + k1 * a + k2 * v + k3 * w)
+        return np.array([x, a, v, w]), pk
+
+    return hand_run
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _hand_block(x0, K, D, dt, n, XF, PK, lo, hi):  # type: ignore[no-untyped-def]
+hand_run = _make_hand_run(True)
+_hand_final = _make_hand_run(False)
+_NO_ROWS = np.empty((0, 4))
+
+
+def hand_simulate(x0, K, d, dt, n):  # type: ignore[no-untyped-def]
+    """One run as the user gets it: fresh arrays of t, x and u at every step (n + 1 rows)."""
     X = np.empty((n + 1, 4))
+    U = np.empty((n + 1, 1))
+    hand_run(x0, K, d, dt, n, X, U)
+    return np.arange(n + 1) * dt, X, U
+
+
+@njit(nogil=True, error_model="numpy")
+def _hand_block(x0, K, D, dt, n, XF, PK, lo, hi):  # type: ignore[no-untyped-def]
     for i in range(lo, hi):
-        PK[i] = hand_run(x0, K, D[i], dt, n, X)
-        XF[i] = X[n]
+        XF[i], PK[i] = _hand_final(x0, K, D[i], dt, n, _NO_ROWS, _NO_ROWS)
 
 
 def hand_monte_carlo(x0, K, D, dt, n, workers):  # type: ignore[no-untyped-def]
@@ -184,10 +208,9 @@ def main() -> None:
     n_p0 = len(c.param_names)
     d_nom = np.ascontiguousarray(np.asarray(c.p)[n_p0:])
     Kv = np.ascontiguousarray(K[0])
-    X_hand = np.empty((round(T_FINAL / DT) + 1, 4))
-    hand_run(X0, Kv, d_nom, DT, 1, X_hand)  # compile
-    t_hand, _ = best_of(lambda: hand_run(X0, Kv, d_nom, DT, round(T_FINAL / DT), X_hand), 5)
-    hand_err = float(np.abs(X_hand - tr.x).max())
+    hand_simulate(X0, Kv, d_nom, DT, 1)  # compile
+    t_hand, (_, X_hand, U_hand) = best_of(lambda: hand_simulate(X0, Kv, d_nom, DT, round(T_FINAL / DT)), 5)
+    hand_err = float(max(np.abs(X_hand - tr.x).max(), np.abs(U_hand - tr.u).max()))
     rows.append(("hand-specialized scalar numba loop (the floor)", t_hand, np.abs(X_hand - ref.x).max()))
     t_over, _ = best_of(lambda: simulate(plant, law, x0=X0, t_final=DT), 20)
 

@@ -64,7 +64,8 @@ def warm_plant(name: str) -> Warmed:
     sim = Simulator(plant)
     sim.advance(1)
     t3 = time.perf_counter()
-    monte_carlo(plant, None, distributions={}, n_runs=1, t_final=sim.dt, workers=1)
+    # two runs: a single run goes through the one-run kernel; two take the batch kernel's lanes
+    monte_carlo(plant, None, distributions={}, n_runs=2, t_final=sim.dt, workers=1)
     t4 = time.perf_counter()
     return Warmed(name, t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)
 

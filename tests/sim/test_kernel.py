@@ -42,6 +42,12 @@ def test_every_plant_gets_its_rhs_written_into_the_loop(name: str) -> None:
         assert "def _friction(" in src and "_plant_rhs(" not in src  # friction: a call of its own
         assert f"nx, nc, nu, nr, nq = {c.n_x}, CI[C_NC], {c.n_u}, CI[C_NR], {c.n_q}" in src
         assert f"    NB = {lanes}\n" in src
+        # the scratch is on the stack, its sizes written as numbers (only then is it alloca'd)
+        nb = lanes
+        sizes = {"RH": (2 * c.n_x + c.n_u + c.n_q) * nb, "KK": 4 * c.n_x * nb, "XS": c.n_x * nb}
+        for arr, size in sizes.items():
+            assert f"    {arr} = _stack_f({size})" in src
+        assert f"    ALIVE = _stack_i({nb})" in src
 
 
 def test_pasted_kernel_equals_the_called_kernel_bit_for_bit() -> None:
@@ -334,3 +340,49 @@ def test_the_packed_state_carries_the_laws_current_gains() -> None:
     batch.put(block)
     assert block.law("Dc").shape == (3, *sim.R.D.shape)
     np.testing.assert_array_equal(block.law("Dc")[2], StateFeedback(SIP_K * 3.0).realize(sim.sig).D)
+
+
+def test_the_kernels_stack_scratch_is_zeroed_and_sized() -> None:
+    from numba import njit
+
+    @njit
+    def scratch():  # type: ignore[no-untyped-def]
+        a = K._stack_f(5)
+        b = K._stack_i(3)
+        a[4] += 1.5
+        return a.sum(), a.shape[0], b.sum(), b.shape[0]
+
+    assert scratch() == (1.5, 5, 0, 3)
+
+
+def test_trajectory_take_equals_the_copy_and_hands_the_rows_over() -> None:
+    plant = _sip()
+    law = StateFeedback(SIP_K)
+    a = Simulator(plant, law, x0=X0)
+    a.advance(500)
+    copied = a.trajectory()
+    b = Simulator(plant, law, x0=X0)
+    b.advance(500)
+    taken = b.trajectory(take=True)
+    for f in ("t", "x", "u", "u_cmd", "y", "r", "xc"):
+        np.testing.assert_array_equal(getattr(taken, f), getattr(copied, f))
+    assert taken.x.shape == (501, 4)
+    assert b.take_rows() is None  # handed over: the simulator keeps none of them
+    b.advance(10)  # it goes on; its next Trajectory holds only what came after, the taken one stays
+    later = b.trajectory()
+    assert later.t.size == 11 and later.t[0] == pytest.approx(0.5)
+    np.testing.assert_array_equal(taken.x, copied.x)
+    # several blocks: copies, the same values as one run
+    c = Simulator(plant, law, x0=X0)
+    for _ in range(5):
+        c.advance(100)
+    np.testing.assert_array_equal(c.trajectory(take=True).x, copied.x)
+
+
+def test_warm_compiles_the_batch_kernel_too() -> None:
+    from pendulab.warm import warm_plant
+
+    c = get_plant("ip02-sip").compiled
+    warm_plant("ip02-sip")
+    key = (c.rhs_rows.__module__, c.rhs_rows.__name__, True, K.BATCH_LANES)
+    assert key in K._KERNELS and (key[:3] + (1,)) in K._KERNELS

@@ -42,6 +42,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 # the layout of the per-run arrays (P, S, IST, L, EV) is named in pendulab.sim.state
 from pendulab.sim.state import (  # noqa: F401 (the generated kernels import these from here)
@@ -303,6 +305,46 @@ def vcos(x):  # type: ignore[no-untyped-def]
     return v if (q == 0 or q == 3) else -v
 
 
+def _stack_array(dtype: Any) -> Any:
+    """An intrinsic ``f(n)`` giving a zeroed 1-D array of ``n`` (a literal int) ``dtype`` items on
+    the stack of the function it is inlined in.
+
+    The kernel's scratch lives there: LLVM knows that such memory aliases no argument, so it keeps
+    a single run's scratch in registers (scalar replacement of the constant-index accesses) and
+    vectorizes a batch's lane loops without run-time overlap checks — heap arrays (np.zeros) might
+    alias S or REC, and every store to those reloaded them (measured on the SIP: 132 → 109 ns a
+    step with the same results bit for bit).  The generated kernels write ``n`` as a number.
+    """
+    arrty = types.Array(dtype, 1, "C")
+
+    @intrinsic(prefer_literal=True)
+    def stack(typingctx: Any, n: Any) -> Any:
+        if not isinstance(n, types.IntegerLiteral):
+            return None
+        size = int(n.literal_value)
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            intp = context.get_value_type(types.intp)
+            ptr = cgutils.alloca_once(builder, context.get_value_type(dtype), size=intp(max(size, 1)))
+            cgutils.memset(builder, ptr, intp(max(size, 1) * 8), 0)
+            ary = context.make_array(arrty)(context, builder)
+            item = context.get_constant(types.intp, 8)
+            shape = cgutils.pack_array(builder, [context.get_constant(types.intp, size)])
+            strides = cgutils.pack_array(builder, [item])
+            context.populate_array(ary, data=ptr, shape=shape, strides=strides, itemsize=item, meminfo=None)
+            return ary._getvalue()
+
+        return arrty(n), codegen
+
+    return stack
+
+
+_stack_f = _stack_array(types.float64)
+_stack_i = _stack_array(types.int64)
+#: a scratch allocation in advance(); the generator writes its size as a number
+_STACK = re.compile(r"_stack_([fi])\(((?:[^()]|\([^()]*\))*)\)")
+
+
 @nb.njit(cache=True, inline="always")
 def _actuator(u: float, limit: float, dead: float) -> float:
     """The actuator: saturation at ±limit, then a dead band of half-width ``dead``."""
@@ -537,18 +579,23 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
     o_ut = nx
     o_wt = nx + nu
     o_dx = nx + nu + nq
-    RH = np.zeros((o_dx + nx) * NB)
-    UC = np.zeros(nu * NB)  # the law's output
-    KK = np.zeros(4 * nx * NB)
+    RH = _stack_f((2 * nx + nu + nq) * NB)
+    UC = _stack_f(nu * NB)  # the law's output
+    KK = _stack_f(4 * nx * NB)
     CC = np.zeros(4 * nc * NB)
     XCT = np.zeros(nc * NB)
     DXC = np.zeros(nc * NB)
-    XOLD = np.zeros(nx * NB)
+    XOLD = _stack_f(nx * NB)
     XCOLD = np.zeros(nc * NB)
-    UC0 = np.zeros(nu * NB)
-    UA0 = np.zeros(nu * NB)
-    ALIVE = np.zeros(NB, dtype=np.int64)
-    OK = np.zeros(NB, dtype=np.int64)  # alive and finite after the step
+    UC0 = _stack_f(nu * NB)
+    UA0 = _stack_f(nu * NB)
+    ALIVE = _stack_i(NB)
+    OK = _stack_i(NB)  # alive and finite after the step
+    FIN = _stack_f(NB)  # Σ (v − v) over a lane's states: 0 when all are finite
+    # the plant state and the peaks, worked on in copies of S's blocks (copied back on return)
+    XS = _stack_f(nx * NB)
+    PK = _stack_f(nx * NB)
+    UPK = _stack_f(nu * NB)
     # run-major copies for the calls (friction; a plant whose rhs is not written in): parameters,
     # and a row of stage x, u, w, ẋ, unit-force and Karnopp temporaries per run
     PR = np.empty((NB, n_p))
@@ -562,7 +609,7 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
     z_dxs = z_x2 + nx
     ZR = np.zeros((NB, z_dxs + nx))
     sig = np.zeros(nr + nq)
-    mcur = np.empty(nx)
+    mcur = _stack_f(nx)
     xnext = np.empty(nc)
     nfa = max(nf, 1)
     G = np.empty((nfa, nx))
@@ -603,6 +650,13 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
             break
     if k0 < 0:
         return 0
+    for i in range(nx):
+        for b in range(NB):
+            XS[i * NB + b] = S[(s_x + i) * NB + b]
+            PK[i * NB + b] = S[(s_peak + i) * NB + b]
+    for i in range(nu):
+        for b in range(NB):
+            UPK[i * NB + b] = S[(s_upeak + i) * NB + b]
     done = 0
     for j in range(n_steps):
         kg = k0 + j
@@ -625,12 +679,12 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                     IST[IST_CAM * NB + b] = fi
                     for i in range(nx):
                         if CF[f_cam + i] != 0.0:
-                            S[(s_cam + i) * NB + b] = S[(s_x + i) * NB + b]
+                            S[(s_cam + i) * NB + b] = XS[i * NB + b]
             if sample:
                 # the measurement chain: camera hold → quantization → noise → delay → velocity
                 # filter
                 for i in range(nx):
-                    val = S[(s_cam + i) * NB + b] if CF[f_cam + i] != 0.0 else S[(s_x + i) * NB + b]
+                    val = S[(s_cam + i) * NB + b] if CF[f_cam + i] != 0.0 else XS[i * NB + b]
                     qs = CF[f_qs + i]
                     if qs > 0.0:
                         aq = math.floor(abs(val) / qs + 0.5) * qs
@@ -738,7 +792,7 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                     UC0[jj * NB + b] = S[(s_uh + jj) * NB + b]
                     UA0[jj * NB + b] = uu
             for i in range(nx):
-                XOLD[i * NB + b] = S[(s_x + i) * NB + b]
+                XOLD[i * NB + b] = XS[i * NB + b]
             if nc > 0:
                 for i in range(nc):
                     XCOLD[i * NB + b] = S[(s_xc + i) * NB + b]
@@ -764,11 +818,11 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                 if st == 0:
                     for i in range(nx):
                         for b in range(NB):
-                            RH[i * NB + b] = S[(s_x + i) * NB + b]
+                            RH[i * NB + b] = XS[i * NB + b]
                 else:
                     for i in range(nx):
                         for b in range(NB):
-                            RH[i * NB + b] = S[(s_x + i) * NB + b] + a * KK[(o_in + i) * NB + b]
+                            RH[i * NB + b] = XS[i * NB + b] + a * KK[(o_in + i) * NB + b]
                 if continuous:
                     # u = sat(Cc xc + Dc [r; x]) and ẋc = Ac xc + Bc [r; x] with anti-windup;
                     # a loop that may run zero times is guarded: in a loop this size each
@@ -896,9 +950,9 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                     k2 = KK[(nx + i) * NB + b]
                     k3 = KK[(2 * nx + i) * NB + b]
                     k4 = KK[(3 * nx + i) * NB + b]
-                    xo = S[(s_x + i) * NB + b]
+                    xo = XS[i * NB + b]
                     xn = xo + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                    S[(s_x + i) * NB + b] = xn if ALIVE[b] != 0 else xo
+                    XS[i * NB + b] = xn if ALIVE[b] != 0 else xo
             if continuous and nc > 0:
                 for i in range(nc):
                     for b in range(NB):
@@ -916,37 +970,40 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                     if ALIVE[b] == 0:
                         continue
                     for i in range(nx):
-                        ZR[b, z_x2 + i] = S[(s_x + i) * NB + b]
+                        ZR[b, z_x2 + i] = XS[i * NB + b]
                     _plant_rhs(
                         rhs_rows, ZR, b, z_x2, nx, nx + nu, PR, z_dxs,
                         CF, CI, nx, nq, z_wt, z_tmp, G, fM, fb, ff, stuck,
                     )  # fmt: skip
                     for i in range(nf):
                         if stuck[i] == 1:
-                            S[(s_x + CI[CI[I_FRV] + i]) * NB + b] = 0.0
-        # divergence, over the lanes at once (v − v is 0 for a finite v, NaN otherwise)
+                            XS[CI[CI[I_FRV] + i] * NB + b] = 0.0
+        # divergence, over the lanes at once: v − v is 0 for a finite v, NaN otherwise, so the
+        # sum over the states is 0 exactly when all are finite (one test a lane, not one a state)
         for b in range(NB):
-            OK[b] = ALIVE[b]
+            FIN[b] = 0.0
         for i in range(nx):
             for b in range(NB):
-                v = S[(s_x + i) * NB + b]
-                OK[b] = OK[b] if v - v == 0.0 else 0
+                v = XS[i * NB + b]
+                FIN[b] += v - v
         for i in range(nc):
             for b in range(NB):
                 v = S[(s_xc + i) * NB + b]
-                OK[b] = OK[b] if v - v == 0.0 else 0
+                FIN[b] += v - v
+        for b in range(NB):
+            OK[b] = ALIVE[b] if FIN[b] == 0.0 else 0
         # the largest |x_i| and |u_j| so far of the live, finite lanes, every step (a batch needs
         # no records)
         for i in range(nx):
             for b in range(NB):
-                v = abs(S[(s_x + i) * NB + b])
-                pk = S[(s_peak + i) * NB + b]
-                S[(s_peak + i) * NB + b] = v if (v > pk and OK[b] != 0) else pk
+                v = abs(XS[i * NB + b])
+                pk = PK[i * NB + b]
+                PK[i * NB + b] = v if (v > pk and OK[b] != 0) else pk
         for i in range(nu):
             for b in range(NB):
                 v = abs(UA0[i * NB + b])
-                pk = S[(s_upeak + i) * NB + b]
-                S[(s_upeak + i) * NB + b] = v if (v > pk and OK[b] != 0) else pk
+                pk = UPK[i * NB + b]
+                UPK[i * NB + b] = v if (v > pk and OK[b] != 0) else pk
         if not record and n_lim == 0:  # the usual step of a batch: only the step count is kept
             n_ok = 0
             for b in range(NB):
@@ -962,18 +1019,19 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                 continue
             # divergence: keep the last finite state, record the event, stop this run
             bad = -1
-            for i in range(nx):
-                if not math.isfinite(S[(s_x + i) * NB + b]):
-                    bad = i
-                    break
-            if bad < 0 and nc > 0:
+            if OK[b] == 0:  # (alive, so something became non-finite)
+                for i in range(nx):
+                    if not math.isfinite(XS[i * NB + b]):
+                        bad = i
+                        break
+            if bad < 0 and OK[b] == 0 and nc > 0:
                 for i in range(nc):
                     if not math.isfinite(S[(s_xc + i) * NB + b]):
                         bad = nx + i
                         break
             if bad >= 0:
                 for i in range(nx):
-                    S[(s_x + i) * NB + b] = XOLD[i * NB + b]
+                    XS[i * NB + b] = XOLD[i * NB + b]
                 for i in range(nc):
                     S[(s_xc + i) * NB + b] = XCOLD[i * NB + b]
                 ne = IST[IST_NEV * NB + b]
@@ -1018,7 +1076,7 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                 act = CI[i_lact + i]
                 if act == 0:
                     continue
-                xi = S[(s_x + i) * NB + b]
+                xi = XS[i * NB + b]
                 hi = xi > CF[f_lhi + i]
                 lo = xi < CF[f_llo + i]
                 if hi or lo:
@@ -1040,6 +1098,13 @@ def advance(rhs_rows, P, S, IST, L, NOISE, EV, REC, CF, CI, spec, table, ext, n_
                             IST[IST_STATUS * NB + b] = STATUS_STOPPED
                 else:
                     IST[(IST_SIZE + i) * NB + b] = 0
+    for i in range(nx):
+        for b in range(NB):
+            S[(s_x + i) * NB + b] = XS[i * NB + b]
+            S[(s_peak + i) * NB + b] = PK[i * NB + b]
+    for i in range(nu):
+        for b in range(NB):
+            S[(s_upeak + i) * NB + b] = UPK[i * NB + b]
     return done
 
 
@@ -1201,6 +1266,15 @@ def _kernel_source(
         raise RuntimeError("pendulab.sim._kernel: advance() lost its sizes or NB line")
     adv_src = adv_src.replace(_SIZES_LINE, f"    nx, nc, nu, nr, nq = {nx}, CI[C_NC], {nu}, CI[C_NR], {nq}")
     adv_src = adv_src.replace(_NB_LINE, f"    NB = {int(nb)}")
+    consts = {"nx": nx, "nu": nu, "nq": nq, "NB": int(nb)}
+
+    def literal(mt: re.Match[str]) -> str:
+        size = eval(compile(mt.group(2), "<scratch size>", "eval"), {"__builtins__": {}}, dict(consts))
+        return f"_stack_{mt.group(1)}({int(size)})"
+
+    adv_src, n_stack = _STACK.subn(literal, adv_src)
+    if n_stack == 0:
+        raise RuntimeError("pendulab.sim._kernel: advance() lost its scratch allocations")
     start = adv_src.index("def advance(")
     colon = adv_src.index("\n", start)
     adv_src = f"def run({', '.join(ARG_NAMES)}):" + adv_src[colon:]

@@ -396,6 +396,9 @@ class Simulator:
         # recorded rows, one block per chunk: (step indices, rows with the columns REC_KEYS)
         self._rec: list[tuple[np.ndarray, np.ndarray]] = []
         self._rec_rows = 0  # rows held in self._rec (checked against max_record_bytes)
+        # the only block's buffer with one row to spare after its rows: trajectory(take=True)
+        # writes the current instant there and returns views, not copies (None: not the only one)
+        self._spare: np.ndarray | None = None
         self._p_log: list[tuple[float, str, float]] = []
         self._check_initial_limits()
 
@@ -1078,6 +1081,7 @@ class Simulator:
         self.rng.bit_generator.state = copy.deepcopy(snap.rng_state)
         self._rec = list(snap.records)
         self._rec_rows = sum(len(k) for k, _ in self._rec)
+        self._spare = None
         self._actions = list(snap.actions)
         self._p_log = list(snap.parameter_log)
         self.R, self.m, self._rev = snap.realization
@@ -1253,7 +1257,7 @@ class Simulator:
         else:
             noise = self._no_noise
         n_rec = count_multiples(k0, n, self.stride)
-        rec = np.empty((1, n_rec, self._rec_width))
+        rec = np.empty((1, n_rec + 1, self._rec_width))  # a row to spare (see trajectory)
         st = self._state
         P, S, IST, L = st.flat()
         got = self._run(P, S, IST, L, noise, st.EV, rec, CF, CI, self.spec, self.table, self._ext(k0, n), n)
@@ -1264,7 +1268,8 @@ class Simulator:
             else:
                 ks = np.arange(k0, k0 + got)
                 ks = ks[ks % self.stride == 0][:nr]
-            self._rec.append((ks, rec[0] if nr == n_rec else rec[0, :nr]))
+            self._spare = rec[0, : nr + 1] if not self._rec else None
+            self._rec.append((ks, rec[0, :nr]))
             self._rec_rows += nr
         return int(got)
 
@@ -1306,6 +1311,7 @@ class Simulator:
         out = self._columns(self._rec)
         self._rec = []
         self._rec_rows = 0
+        self._spare = None
         return out
 
     def take_events(self) -> tuple[list[Event], int]:
@@ -1349,21 +1355,39 @@ class Simulator:
         u = np.clip(R.C @ self.xc + R.D @ v, R.u_min, R.u_max)
         return u, self.x.copy(), r[: R.n_r]
 
-    def trajectory(self) -> Trajectory:
-        """Everything recorded so far plus the current instant as the last sample."""
+    def trajectory(self, *, take: bool = False) -> Trajectory:
+        """Everything recorded so far plus the current instant as the last sample.
+
+        ``take``: hand the recorded rows over instead of copying them (as :meth:`take_rows` does,
+        the simulator keeps none of them; a later call holds only what is recorded after) — for
+        the last call of a run, e.g. :func:`~pendulab.sim.run.simulate`'s: a run advanced in one
+        call then gives its Trajectory views of the kernel's record rows, no copy of them.
+        """
         uc_f, y_f, r_f = self._final_row()
         ua_f = np.clip(uc_f, -self.sat, self.sat)
         ua_f = np.where(np.abs(ua_f) <= self.dead, 0.0, ua_f - np.sign(ua_f) * self.dead)
 
-        cols = self._columns(self._rec)
-
-        def cat(key: str, last: np.ndarray, width: int) -> np.ndarray:
-            return np.concatenate([cols[key], last.reshape(1, width)], axis=0)
-
-        # records are taken at step starts of completed steps, so the current instant is new
-        ks = np.concatenate([cols["k"], np.array([self.k])])
-        take = slice(None)
         R = self.R
+        # records are taken at step starts of completed steps, so the current instant is new
+        spare = self._spare
+        if take and spare is not None and len(self._rec) == 1 and spare.shape[0] == len(self._rec[0][0]) + 1:
+            # one block with a row to spare: the current instant goes there, the columns are views
+            spare[-1] = np.concatenate([self.x, uc_f, ua_f, y_f, r_f, self.xc])
+            cols = self._columns([(np.append(self._rec[0][0], self.k), spare)])
+            ks = cols["k"]
+
+            def cat(key: str, last: np.ndarray, width: int) -> np.ndarray:
+                return cols[key]
+
+        else:
+            cols = self._columns(self._rec)
+            ks = np.concatenate([cols["k"], np.array([self.k])])
+
+            def cat(key: str, last: np.ndarray, width: int) -> np.ndarray:
+                return np.concatenate([cols[key], last.reshape(1, width)], axis=0)
+
+        if take:
+            self._rec, self._rec_rows, self._spare = [], 0, None
         meta = {
             "plant": self.plant.name,
             "parameters": dict(zip(self.param_names, (float(v) for v in self.plant.compiled.p))),
@@ -1382,12 +1406,12 @@ class Simulator:
         }
         return Trajectory(
             t=ks * self.dt,
-            x=cat("x", self.x, self.n_x)[take],
-            u_cmd=cat("uc", uc_f, self.n_u)[take],
-            u=cat("ua", ua_f, self.n_u)[take],
-            y=cat("y", y_f, self.n_x)[take],
-            r=cat("r", r_f, R.n_r)[take],
-            xc=cat("xc", self.xc, R.n_c)[take],
+            x=cat("x", self.x, self.n_x),
+            u_cmd=cat("uc", uc_f, self.n_u),
+            u=cat("ua", ua_f, self.n_u),
+            y=cat("y", y_f, self.n_x),
+            r=cat("r", r_f, R.n_r),
+            xc=cat("xc", self.xc, R.n_c),
             events=self.events(),
             status=self.status,
             state_names=self.sig.state_names,

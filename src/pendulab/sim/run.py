@@ -62,4 +62,4 @@ def simulate(
     sim.advance(n)
     if sim.cancelled:
         raise Cancelled(f"simulate cancelled at t = {sim.t:.6g} s of {n * sim.dt:.6g} s")
-    return sim.trajectory()
+    return sim.trajectory(take=True)
