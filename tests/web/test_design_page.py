@@ -112,12 +112,15 @@ def test_an_impossible_design_and_a_bad_value_say_why(page: Any, server: Any) ->
 
 
 def test_run_in_the_lab_runs_this_design(page: Any, server: Any) -> None:
+    """The lab opens on the example that matches the design (the SIP's LQR balance, not the free
+    fall that sorts first) and runs the very gains of the page."""
     p = page.page
     p.goto(f"{server.url}/design?plant=ip02-sip&method=lqr&q=0.4,4.5,0,0&r=0.0002&setpoint=x_c")
     p.wait_for_selector("[data-testid=gains] tbody tr", timeout=120000)
+    assert p.get_by_test_id("lab-target").inner_text() == "on thesis_sip_lqr"
     p.get_by_test_id("run-in-lab").click()
     wait_frames(p, 1)
-    assert "design=lqr" in p.url
+    assert "design=lqr" in p.url and "scenario=thesis_sip_lqr" in p.url
     p.get_by_role("button", name="Start").click()
     p.wait_for_function(
         "window.pendulabLab.last.t > 1.0 && window.pendulabLab.last.st === 'running'", timeout=60000
@@ -263,3 +266,20 @@ def test_a_design_at_a_sample_time_draws_its_locus_in_the_z_plane(page: Any, ser
     view = p.evaluate("window.pendulabLocus.config.view")
     assert view[0] > -5.0  # around −1.005, −0.857 and −0.147 (the text lists −99.5 as well)
     assert "-99.496" in p.evaluate("window.pendulabLocus.config.text")
+
+
+def test_run_in_the_lab_shows_the_pages_gains_on_the_matching_experiment(page: Any, server: Any) -> None:
+    """PV from PO = 5 % (not the example's 10 %): the lab runs the thesis's PV position step with
+    the gains the design page shows, not the example file's controller."""
+    p = page.page
+    p.goto(f"{server.url}/design?plant=ip02-cart&method=pv&po=5&tp=0.15")
+    p.wait_for_selector("[data-testid=gains] tbody tr", timeout=120000)
+    shown = _gains_shown(p)
+    assert p.get_by_test_id("lab-target").inner_text() == "on thesis_pv_position_step"
+    p.get_by_test_id("run-in-lab").click()
+    wait_frames(p, 1, timeout=180)
+    assert "scenario=thesis_pv_position_step" in p.url and "po=5" in p.url
+    for name in ("Kp", "Kv"):
+        got = float(p.get_by_label(name, exact=True).input_value())
+        assert got == pytest.approx(shown[name], rel=1e-5), name
+    page.shot("lab-from-design-pv")

@@ -179,11 +179,10 @@ class OmegaRegion:
             raise SpecificationError(f"settling_time must be > 0 s, got {settling_time!r}")
         if not 0.0 < tolerance < 1.0:
             raise SpecificationError(f"tolerance must be in (0, 1), got {tolerance!r}")
-        ln_mp = math.log(max_overshoot)
-        return cls(
-            min_damping=-ln_mp / math.sqrt(math.pi**2 + ln_mp**2),
-            min_decay=-math.log(tolerance) / settling_time,
-        )
+        from ..analysis.linear import pole_region  # the one formula of Ω (the pole map draws it too)
+
+        region = pole_region(max_error=max_overshoot, settling_time=settling_time, band=tolerance)
+        return cls(min_damping=region.zeta_min, min_decay=region.decay_min)
 
     def pole_margins(self, poles: ArrayLike) -> dict[str, float]:
         """Worst margin of the poles against each bound (> 0 inside), computed from the eigenvalues."""

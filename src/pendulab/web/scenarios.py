@@ -2,7 +2,8 @@
 
 A scenario file (:mod:`pendulab.scenario`) describes one experiment for a batch run; the lab runs
 the same experiment live, so :func:`lab_scenario` turns a validated scenario into a
-:class:`~pendulab.lab.LabScenario`:
+:class:`~pendulab.lab.LabScenario` (and :func:`example_for_design` picks the example a design of
+the design page runs on):
 
 * the courseware's supervisor of the plant (:meth:`Supervisor.for_plant`) watches the run; a
   scenario's own ``[[limits]]`` replace the supervisor's watchdog on the same state (the author's
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,7 @@ class Catalog:
         folder = default_examples_dir() if folder is None else Path(folder)
         self.folder = folder
         self._entries: dict[str, Entry] = {}
+        self._facts: dict[str, _Facts | None] = {}
         if folder is None:
             return
         if not folder.is_dir():
@@ -115,6 +117,16 @@ class Catalog:
         from pendulab.scenario import load_scenario
 
         return load_scenario(self.get(name).path)
+
+    def facts(self, name: str) -> _Facts | None:
+        """What :func:`example_for_design` compares of an example (read once; None if it does not
+        load: a broken file is reported when it is opened)."""
+        if name not in self._facts:
+            try:
+                self._facts[name] = _facts(self.load(name))
+            except PendulabError:
+                self._facts[name] = None
+        return self._facts[name]
 
 
 def parse_upload(data: bytes, filename: str = "upload.toml") -> Any:
@@ -194,12 +206,108 @@ def lab_scenario(scn: Any, *, name: str = "") -> LabSetup:
     return LabSetup(lab, scn.title or plant.name, scn.source, name, built.design)
 
 
+@dataclass(frozen=True)
+class LabTarget:
+    """The example a design runs on in the lab ("Run in the lab" on the design page).
+
+    ``exact``: the example's plant has the design's parameters, so the lab's re-design from the
+    link gives the very gains of the page; otherwise ``note`` says what differs."""
+
+    name: str
+    title: str
+    exact: bool
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class _Facts:
+    plant: str
+    params: dict[str, float]
+    method: str | None
+    output: Any  # the controlled output the example's design names (None: the method's default)
+    sample_time: float | None
+    plain: bool  # step or constant references only, no disturbance: the design page's experiment
+
+
+def _facts(scn: Any) -> _Facts:
+    from pendulab.plants import get_plant
+
+    plant = get_plant(scn.plant.name, preset=scn.plant.preset)
+    if scn.plant.parameters:
+        plant = plant.with_params(**scn.plant.parameters)
+    c = scn.controller
+    refs = tuple(scn.reference or ())
+    plain = all(getattr(r, "kind", "") in ("step", "constant") for r in refs) and not scn.disturbances
+    return _Facts(
+        scn.plant.name,
+        dict(plant.params.as_dict()),
+        getattr(c, "method", None),
+        (getattr(c, "parameters", None) or {}).get("output"),
+        getattr(c, "sample_time", None),
+        plain,
+    )
+
+
+def example_for_design(
+    catalog: Catalog,
+    plant: Any,
+    method: str,
+    sample_time: float | None = None,
+    values: Mapping[str, Any] | None = None,
+) -> LabTarget | None:
+    """The example scenario that runs a design of ``method`` (with ``values``) on ``plant`` in the
+    lab, chosen deliberately: among the examples of that plant, one whose plant has the design's
+    parameters (then the lab's design is the page's, gain for gain), preferring the same method,
+    then the same controlled output (a position loop on a position experiment, not the velocity
+    one), the same registry family, the same sample time, a plain step experiment (the page's own
+    response), then the catalogue's order.  Without an example of the same parameters, the best
+    example of the plant, with a note; None when no example uses the plant."""
+    from pendulab.design.registry import METHODS
+
+    family = METHODS[method].family if method in METHODS else None
+    params = dict(plant.params.as_dict())
+    best: tuple[tuple[int, ...], Entry, _Facts] | None = None
+    for i, e in enumerate(catalog):
+        if e.plant != plant.name:
+            continue
+        f = catalog.facts(e.name)
+        if f is None:
+            continue
+        score = (
+            int(f.params == params),
+            int(f.method == method),
+            int(f.output == (values or {}).get("output")),
+            int(f.method in METHODS and METHODS[f.method].family == family),
+            int(f.sample_time == sample_time),
+            int(f.plain),
+            -i,
+        )
+        if best is None or score > best[0]:
+            best = (score, e, f)
+    if best is None:
+        return None
+    _, e, f = best
+    if f.params == params:
+        return LabTarget(e.name, e.title, True)
+    diff = sorted(k for k in params if params.get(k) != f.params.get(k))
+    return LabTarget(
+        e.name,
+        e.title,
+        False,
+        f"no example has this plant's parameters; {e.name} differs in {', '.join(diff[:4])}"
+        + ("…" if len(diff) > 4 else "")
+        + ": the lab designs the same specification on that example's plant",
+    )
+
+
 __all__ = [
     "MAX_SCENARIO_BYTES",
     "Catalog",
     "Entry",
     "LabSetup",
+    "LabTarget",
     "default_examples_dir",
+    "example_for_design",
     "lab_scenario",
     "parse_upload",
     "safe_label",

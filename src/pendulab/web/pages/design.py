@@ -15,7 +15,9 @@ method's :class:`~pendulab.design.registry.Parameter` list (unit, range, help), 
 * the Bode diagram of the closed loop and of L = T/(1 − T), the unity-feedback loop that gives it,
   with its gain and phase margins marked;
 * the pole map with the region Ω the specifications ask for (damping cone, decay) shaded outside;
-* "Run in the lab": the lab page with this design on the method's example scenario.
+* "Run in the lab": the lab page with this design on the example of the plant that matches it
+  (:func:`pendulab.web.scenarios.example_for_design`: the same plant parameters, so the lab's
+  gains are the page's; the same method, family, sample time, a plain step).
 
 A design that cannot exist (a lag compensator with ess = 0.3, an infeasible LMI, an uncontrollable
 pair) shows the library's reason where the result would be; an unstable closed loop is marked.
@@ -455,6 +457,7 @@ class DesignPage:
         self.locus: Any = None
         self.wanted: tuple[float | None, complex | None, bool, int] | None = None
         self.busy = False
+        self.target: Any = None  # the example "Run in the lab" opens (web.scenarios.LabTarget)
 
     # -- layout -------------------------------------------------------------------------------------
     def build(self) -> None:
@@ -602,13 +605,14 @@ class DesignPage:
         ui.navigate.history.replace(self.url(raw, T))
         loop = asyncio.get_running_loop()
         try:
-            d, plant, full, locus = await loop.run_in_executor(None, self._design, raw, T)
+            d, plant, full, locus, target = await loop.run_in_executor(None, self._design, raw, T)
         except PendulabError as exc:
             if seq == self.seq:
                 self._problem(str(exc))
             return
         if seq != self.seq:  # a newer request is on its way
             return
+        self.target = target
         self._render(d, plant, full, T, locus)
         k0, self.initial_gain = self.initial_gain, None
         if k0 is not None and self.view is not None:
@@ -619,9 +623,13 @@ class DesignPage:
         self.k_input.value = text
         await self._on_k_field()
 
-    def _design(self, raw: Mapping[str, Any], T: float | None) -> tuple[Any, Any, dict[str, Any], Any]:
+    def _design(
+        self, raw: Mapping[str, Any], T: float | None
+    ) -> tuple[Any, Any, dict[str, Any], Any, Any]:
         from pendulab.design.registry import METHODS, design
         from pendulab.plants import get_plant
+        from pendulab.web.app import current
+        from pendulab.web.scenarios import example_for_design
 
         m = METHODS[self.method]
         preset = self.preset or (m.example.preset if self.plant_name == m.example.plant else None)
@@ -629,6 +637,7 @@ class DesignPage:
         if self.plant_name == m.example.plant and m.example.parameters and not self.preset:
             plant = plant.with_params(**m.example.parameters)
         full = m.check(raw, label=lambda p: p.spelling)
+        target = example_for_design(current().catalog, plant, self.method, T, full)
         d = design(self.method, plant, full, sample_time=T, checked=False)
         locus: Any = None
         if m.family == SINGLE_LOOP:
@@ -640,7 +649,7 @@ class DesignPage:
                 locus = exc
             if T is not None and not d.discrete and not isinstance(locus, PendulabError):
                 d = at_gain(d, plant, 1.0, sample_time=T)  # the sampled-data loop the locus draws
-        return d, plant, full, locus
+        return d, plant, full, locus, target
 
     def _problem(self, message: str) -> None:
         self.result.clear()
@@ -746,7 +755,19 @@ class DesignPage:
                     "all specifications met" if d.met else f"{len(d.misses())} specification(s) missed"
                 ).props(f"outline color={'positive' if d.met else 'negative'}")
                 ui.space()
-                ui.link("Run in the lab", self._lab_link(values, T)).props('data-testid="run-in-lab"')
+                target = self.target
+                if target is None:
+                    ui.label("no example scenario of this plant to run it in the lab").classes(
+                        "pl-muted"
+                    ).props('data-testid="run-in-lab-none"')
+                else:
+                    tip = f"opens the lab on the example {target.name!r} ({target.title}) with this design"
+                    ui.link("Run in the lab", self._lab_link(values, T)).props(
+                        f'data-testid="run-in-lab" title="{_attr(tip)}"'
+                    )
+                    ui.label(f"on {target.name}").classes("pl-muted").props('data-testid="lab-target"')
+            if target is not None and not target.exact:
+                ui.label(f"Run in the lab: {target.note}.").classes("pl-muted")
             ui.label(f"{d.law}   — {d.source}").classes("pl-muted")
         with self.tables:
             with ui.card().classes(f"pl-card gap-1 {self.table_cls}"):
@@ -926,8 +947,12 @@ class DesignPage:
         ui.echart(opts).classes("w-full h-[320px]")
 
     def _lab_link(self, values: Mapping[str, Any], T: float | None) -> str:
+        """The lab page on the example chosen for this design (:func:`example_for_design`), with
+        the design (method, parameters, sample time and loop gain) as the lab re-computes it."""
         raw = {k: v for k, v in values.items() if v is not None}
-        return "/lab?" + self.url(raw, T).split("?", 1)[1].replace("method=", "design=", 1)
+        query = self.url(raw, T).split("?", 1)[1].replace("method=", "design=", 1)
+        scenario = f"scenario={self.target.name}&" if self.target is not None else ""
+        return f"/lab?{scenario}{query}"
 
     def _on_method(self, e: Any) -> None:
         ui.navigate.to(f"/design?method={e.value}")
