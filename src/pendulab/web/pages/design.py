@@ -165,7 +165,7 @@ def step_options(resp: Mapping[str, Any], values: Mapping[str, Any], d: Any) -> 
             "name": resp["output"],
             "type": "line",
             "showSymbol": False,
-            "data": _xy(t, y),
+            ":data": _js(_xy(t, y)),
             "lineStyle": {"width": 2, "color": "#1f5f8b"},
             "itemStyle": {"color": "#1f5f8b"},
             "markArea": {
@@ -234,7 +234,7 @@ def effort_options(resp: Mapping[str, Any], plant: Any) -> dict[str, Any] | None
                 "name": f"{plant.input_names[0]} (linear prediction)",
                 "type": "line",
                 "showSymbol": False,
-                "data": _xy(t, u),
+                ":data": _js(_xy(t, u)),
                 "lineStyle": {"color": "#d35400"},
                 "itemStyle": {"color": "#d35400"},
                 "markArea": {
@@ -250,6 +250,15 @@ def effort_options(resp: Mapping[str, Any], plant: Any) -> dict[str, Any] | None
 def _xy(t: np.ndarray, y: np.ndarray, n: int = 800) -> list[list[float]]:
     step = max(1, len(t) // n)
     return [[float(a), float(b)] for a, b in zip(t[::step], y[::step]) if math.isfinite(b)]
+
+
+def _js(points: list[list[float]]) -> str:
+    """A series' points as one JavaScript array literal for an echarts ``":data"`` option (NiceGUI
+    evaluates ":"-keys in the browser): as a plain list, every [x, y] pair would become one of
+    NiceGUI's observable lists on the server — 18 000 of them for one page, 0.13 s a redraw."""
+    import json
+
+    return json.dumps(points, separators=(",", ":"))
 
 
 def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
@@ -301,7 +310,7 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
                 "showSymbol": False,
                 "xAxisIndex": 0,
                 "yAxisIndex": 0,
-                "data": [[float(a), float(b)] for a, b in zip(w, db(Tj))],
+                ":data": _js(_xy(w, db(Tj), n=len(w))),
                 "lineStyle": {"color": "#7f8c8d", "type": "dashed"},
                 "itemStyle": {"color": "#7f8c8d"},
             },
@@ -311,7 +320,7 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
                 "showSymbol": False,
                 "xAxisIndex": 0,
                 "yAxisIndex": 0,
-                "data": [[float(a), float(b)] for a, b in zip(w, db(Lj))],
+                ":data": _js(_xy(w, db(Lj), n=len(w))),
                 "lineStyle": {"color": "#1f5f8b"},
                 "itemStyle": {"color": "#1f5f8b"},
                 "markLine": {
@@ -326,7 +335,7 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
                 "showSymbol": False,
                 "xAxisIndex": 1,
                 "yAxisIndex": 1,
-                "data": [[float(a), float(b)] for a, b in zip(w, phase)],
+                ":data": _js(_xy(w, phase, n=len(w))),
                 "lineStyle": {"color": "#1f5f8b"},
                 "itemStyle": {"color": "#1f5f8b"},
                 "markLine": {
