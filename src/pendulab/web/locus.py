@@ -10,6 +10,7 @@ as the same :class:`~pendulab.design.Design` type the page draws.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -352,7 +353,11 @@ def locus_config(locus: Locus, d: Any, values: Mapping[str, Any], k: float, text
     return {
         "view": view,
         "gains": GAINS.tolist(),
-        "branches": [xy(locus.branches[:, j]) for j in range(locus.branches.shape[1])],
+        # one JSON text (parsed by the view): as nested lists, NiceGUI would wrap each of the
+        # ~1500 points in an observable list on every redraw
+        "branches": json.dumps(
+            [xy(locus.branches[:, j]) for j in range(locus.branches.shape[1])], separators=(",", ":")
+        ),
         "open": xy(opened),
         "zeros": xy(locus.zeros),
         "fixed": xy(np.asarray(lp.fixed, dtype=complex)),

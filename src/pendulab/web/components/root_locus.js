@@ -3,7 +3,7 @@
 // the current gain (filled squares) — drag one along its branch, or use the keyboard, to change k.
 //
 // config (from pendulab.web.locus.locus_config): view [re0, re1, im0, im1], gains [k_i], branches
-// [[[re, im] per k_i] per branch], open [[re, im]], zeros [[re, im]], fixed [[re, im]], poles
+// [[[re, im] per k_i] per branch] (as JSON text), open [[re, im]], zeros [[re, im]], fixed [[re, im]], poles
 // [[re, im]], k, discrete, omega {slope, sigma} (s-plane) or {inside: [[re, im]]} (the z-plane's Ω
 // as a polygon), x_label, y_label, text.
 //
@@ -33,7 +33,9 @@ export default {
     </div>`,
   props: { config: Object },
   mounted() {
-    this.cfg = this.config;
+    // the branches come as one JSON text (pendulab.web.locus.locus_config)
+    const c = this.config;
+    this.cfg = typeof c.branches === "string" ? { ...c, branches: JSON.parse(c.branches) } : c;
     this.k = this.cfg.k;
     this.poles = this.cfg.poles;
     // what tests and the benchmark read: requests sent (numbered) and the last one answered

@@ -248,8 +248,14 @@ def effort_options(resp: Mapping[str, Any], plant: Any) -> dict[str, Any] | None
 
 
 def _xy(t: np.ndarray, y: np.ndarray, n: int = 800) -> list[list[float]]:
+    """At most ~n finite [t, y] points (plain arrays first: python-control's named signals index
+    element by element in Python, 3000 calls for one page)."""
     step = max(1, len(t) // n)
-    return [[float(a), float(b)] for a, b in zip(t[::step], y[::step]) if math.isfinite(b)]
+    tt = np.asarray(t, dtype=float)[::step]
+    yy = np.asarray(y, dtype=float)[::step]
+    ok = np.isfinite(yy)
+    out: list[list[float]] = np.column_stack([tt[ok], yy[ok]]).tolist()
+    return out
 
 
 def _js(points: list[list[float]]) -> str:
