@@ -6,7 +6,8 @@ Workloads, each a whole ``grid_map`` on the local executor (threads, one per cor
   .toml: α0 × α̇0, metrics stable and tripped): runs of one law, in long lanes of the batch kernel;
 - **parameters** — the same scenario over Mp × Bp (stable, tripped);
 - **gains** — the IP02 cart's PV law over Kp × Kv (examples/maps/pv_kp_kv.toml: overshoot, peak
-  and settling time, every sample recorded): one kernel call per point.
+  and settling time, every sample recorded): a law per point, in the lanes of the batch kernel,
+  each point with its own automatic sub-steps.
 
 Same-run baseline: ``monte_carlo`` of the SIP scenario (5-s runs, Mp ±10 %), simulated seconds per
 wall second.  ``--points`` changes the grid's side (default 200); a grid smaller than 200 × 200 is

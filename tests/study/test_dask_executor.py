@@ -86,7 +86,8 @@ def test_a_map_on_two_workers_equals_the_local_map(cluster: DaskExecutor) -> Non
     examples = Path(__file__).resolve().parents[2] / "examples"
     b = build(load_scenario(examples / "thesis_pv_position_step.toml"))
     kw = {k: v for k, v in b.simulator_kwargs.items() if k != "seed"}
-    args = dict(x=parse_axis("gain:Kp=100:500:4"), y=parse_axis("param:Beq=3:6:3"), t_final=0.4,
+    # a gain axis whose points take 1 to 3 sub-steps each, and a parameter axis
+    args = dict(x=parse_axis("gain:Kv=20:200:4"), y=parse_axis("param:Beq=3:6:3"), t_final=0.4,
                 progress=False, block=2, **kw)
     local = grid_map(b.plant, b.controller, **args)  # type: ignore[arg-type]
     dask = grid_map(b.plant, b.controller, executor=cluster, **args)  # type: ignore[arg-type]

@@ -3,6 +3,7 @@ every layout, and clear errors for bad grids."""
 
 from __future__ import annotations
 
+import copy
 import json
 import subprocess
 import sys
@@ -18,6 +19,7 @@ from pendulab.sim import simulate
 from pendulab.study import LocalExecutor, StudyError, store
 from pendulab.study.grid import GridError, make_axis, parse_axis
 from pendulab.study.maps import grid_map
+from pendulab.study.metrics import NEEDS_RECORD, TAIL, Step, evaluate
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -64,18 +66,80 @@ def test_map_metrics_equal_step_metrics_of_lone_runs(pv) -> None:  # type: ignor
                 assert m.values["peak_time"][iy, ix] == pytest.approx(ref.peak_time, abs=2e-3)
 
 
+def _lone_metrics(b, kw, law, names, *, t_final):  # type: ignore[no-untyped-def]
+    """The map's metrics of one lone simulate() run, computed from its trajectory."""
+    traj = simulate(b.plant, law, t_final=t_final, **kw)
+    n = traj.t.size - 1  # steps (record_stride 1)
+    # "stable" looks at the last 10 % of the samples (of the steps with the final state, when only
+    # "stable" and "tripped" need samples)
+    if NEEDS_RECORD & set(names):
+        k_tail = max(1, int(round(TAIL * (n + 1))))
+    else:
+        k_tail = max(1, int(round(TAIL * n))) + 1
+    tail = traj.x[None, -k_tail:]
+    return evaluate(tuple(names), t=traj.t, y=traj.x[None, :, 0], step=Step.of(traj.t, traj.r[:, 0]),
+                    status=np.array([traj.status]), peak=np.abs(traj.x).max(axis=0)[None],
+                    upeak=np.abs(traj.u[:-1]).max(axis=0)[None], tail=tail), traj
+
+
+def test_gain_points_equal_their_lone_simulate_runs_number_for_number(pv) -> None:  # type: ignore[no-untyped-def]
+    """Each point of a gain × gain map, with its own automatic sub-steps (1 to 3 here), is its own
+    simulate() run: every metric equal, number for number."""
+    from pendulab.sim import Simulator
+
+    b, kw = pv
+    names = ("overshoot", "peak_time", "settling_time", "peak_effort", "stable", "tripped")
+    m = grid_map(b.plant, b.controller, x=parse_axis("gain:Kp=150:450:3"), y=parse_axis("gain:Kv=20:200:3"),
+                 t_final=0.5, metrics=names, progress=False, **kw)
+    subs = set()
+    for iy, kv in enumerate(m.y.values):
+        for ix, kp in enumerate(m.x.values):
+            law = copy.deepcopy(b.controller)
+            law.set_gains(Kp=kp, Kv=kv)
+            subs.add(Simulator(b.plant, law, **kw).substeps)
+            want, traj = _lone_metrics(b, kw, law, names, t_final=0.5)
+            assert m.status[iy, ix] == traj.status
+            for k in names:
+                np.testing.assert_array_equal(m.values[k][iy, ix], want[k][0], err_msg=f"{k} {kp} {kv}")
+    assert subs == {1, 2, 3}  # the points' own sub-step counts differ
+
+
+def test_initial_state_points_equal_their_lone_runs_beyond_the_watchdog_too() -> None:
+    """A region-of-attraction point is its own simulate() run from its x0 — one that starts beyond
+    the ±20° watchdog is stopped at t = 0, as the lone run is."""
+    b, kw = _built("thesis_sip_lqr.toml")
+    m = grid_map(b.plant, b.controller, x=parse_axis("x0:alpha=-0.4:0.4:3"),
+                 y=parse_axis("x0:alpha_dot=-1:1:2"), t_final=1.0,
+                 metrics=("stable", "tripped", "peak_effort"), progress=False, **kw)
+    names = list(b.plant.state_names)
+    for iy, ad in enumerate(m.y.values):
+        for ix, a in enumerate(m.x.values):
+            x0 = np.zeros(len(names)) if kw.get("x0") is None else np.array(kw["x0"], dtype=float)
+            x0[names.index("alpha")], x0[names.index("alpha_dot")] = a, ad
+            traj = simulate(b.plant, b.controller, t_final=1.0, **{**kw, "x0": x0})
+            assert m.status[iy, ix] == traj.status
+            if abs(a) > np.deg2rad(20):
+                assert traj.status == "stopped" and traj.t.size == 1 and m.values["tripped"][iy, ix] == 1
+            else:
+                assert m.values["peak_effort"][iy, ix] == np.abs(traj.u[:-1]).max()
+
+
 def test_every_layout_gives_the_same_map(pv) -> None:  # type: ignore[no-untyped-def]
     b, kw = pv
-    args = dict(x=parse_axis("gain:Kp=100:500:5"), y=parse_axis("param:Beq=3:6:4"), t_final=0.5,
-                progress=False, **kw)
-    maps = []
-    for workers, block in ((1, 1000), (2, 3), (2, 1)):
-        with LocalExecutor(workers) as ex:
-            maps.append(grid_map(b.plant, b.controller, executor=ex, block=block, **args))  # type: ignore[arg-type]
-    for other in maps[1:]:
-        for k, v in maps[0].values.items():
-            np.testing.assert_array_equal(v, other.values[k], err_msg=k)
-        assert (other.status == maps[0].status).all()
+    cases = [  # a gain × parameter map, and a gain × gain map whose points take 1 to 3 sub-steps
+        dict(x=parse_axis("gain:Kp=100:500:5"), y=parse_axis("param:Beq=3:6:4")),
+        dict(x=parse_axis("gain:Kv=20:200:7"), y=parse_axis("gain:Kp=100:500:5")),
+    ]
+    for axes in cases:
+        args = dict(**axes, t_final=0.5, progress=False, **kw)
+        maps = []
+        for workers, block in ((1, 1000), (2, 3), (2, 1), (2, 17)):
+            with LocalExecutor(workers) as ex:
+                maps.append(grid_map(b.plant, b.controller, executor=ex, block=block, **args))  # type: ignore[arg-type]
+        for other in maps[1:]:
+            for k, v in maps[0].values.items():
+                np.testing.assert_array_equal(v, other.values[k], err_msg=k)
+            assert (other.status == maps[0].status).all()
 
 
 def test_region_of_attraction_trips_beyond_the_watchdog() -> None:

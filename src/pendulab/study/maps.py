@@ -8,12 +8,13 @@ result, a :class:`MapResult`, holds each metric as a (y.points, x.points) array;
 a heat map with the specification contours (:meth:`MapResult.plot`) and writes one row per point
 to Parquet.
 
-How the engine runs a block: runs that share the controller's gains advance together in one call
-of the batch kernel (:meth:`~pendulab.sim.engine.Simulator.run_block`; per-run parameters and
-initial states are rows of its packed run state); each set of gains gets a simulator of its own —
-its own realization and its own sub-step count, as a lone ``simulate()`` of those gains would.  So
-a gain × gain map is one kernel call per point, a gain × parameter map one per gain value.  Every
-run is computed alone from its own inputs: the map is the same for every executor and block size.
+How the engine runs a block: every point is one run of the batch kernel, a lane of its packed run
+state, with its own plant parameters, initial state and — on a gain axis — its own law
+(:meth:`~pendulab.sim.engine.Simulator.realize_laws`: the point's gains realized, with the RK4
+sub-steps a lone ``simulate()`` of those gains takes).  Runs with the same sub-step count advance
+together, a block of the kernel's lanes at a time.  So a gain × gain map runs in lanes as a
+parameter or initial-state map does, and every point is computed exactly as its own ``simulate()``
+run computes it: the map is the same, number for number, for every executor and block size.
 """
 
 from __future__ import annotations
@@ -52,7 +53,6 @@ class MapSetup:
     x0: np.ndarray  # the scenario's initial state; an x0 axis replaces one entry
     band: float = 0.02
     kwargs: dict[str, Any] = field(default_factory=dict)  # other Simulator keyword arguments
-    substeps: int | str = "auto"  # with gain axes: the stiffest corner's count, for every point
 
     def values(
         self, flat: np.ndarray
@@ -74,17 +74,29 @@ class MapSetup:
                 x0[:, list(self.plant.state_names).index(axis.name)] = v
         return params, x0, gains
 
+    def law(self, gains: dict[str, float]) -> Any:
+        """A copy of the scenario's law with ``gains`` set."""
+        law = copy.deepcopy(self.controller)
+        if gains:
+            apply_gains(law, gains)
+        return law
+
 
 @dataclass(frozen=True)
 class MapBlock:
-    """Grid points (flat indices), in groups that share the controller's gains."""
+    """Grid points ``start … stop − 1`` (flat indices iy·nx + ix)."""
 
     index: int
-    groups: tuple[np.ndarray, ...]
+    start: int
+    stop: int
 
     @property
     def n(self) -> int:
-        return int(sum(g.size for g in self.groups))
+        return self.stop - self.start
+
+    @property
+    def points(self) -> np.ndarray:
+        return np.arange(self.start, self.stop, dtype=np.int64)
 
 
 @dataclass
@@ -95,151 +107,128 @@ class MapBlockResult:
 
 
 def plan(setup: MapSetup, size: int) -> list[MapBlock]:
-    """The grid cut into blocks of about ``size`` points, each group of a block sharing its gains."""
-    nx, ny = setup.x.points, setup.y.points
-    flat = np.arange(nx * ny, dtype=np.int64)
-    gx, gy = setup.x.kind == "gain", setup.y.kind == "gain"
-    if gx and gy:
-        groups = [flat[k:k + 1] for k in flat]  # every point has gains of its own
-    elif gx:
-        groups = [flat[ix::nx] for ix in range(nx)]  # a column shares its x gain
-    elif gy:
-        groups = [flat[iy * nx:(iy + 1) * nx] for iy in range(ny)]  # a row shares its y gain
-    else:
-        groups = [flat]
-    pieces = [g[k:k + size] for g in groups for k in range(0, g.size, size)]
-    blocks: list[MapBlock] = []
-    cur: list[np.ndarray] = []
-    n = 0
-    for piece in pieces:
-        cur.append(piece)
-        n += piece.size
-        if n >= size:
-            blocks.append(MapBlock(len(blocks), tuple(cur)))
-            cur, n = [], 0
-    if cur:
-        blocks.append(MapBlock(len(blocks), tuple(cur)))
-    return blocks
+    """The grid cut into blocks of ``size`` consecutive points (the last one smaller)."""
+    n = setup.x.points * setup.y.points
+    return [MapBlock(i, a, min(n, a + size)) for i, a in enumerate(range(0, n, size))]
 
 
-def _simulator(setup: MapSetup, gains: dict[str, float], cancel: threading.Event | None,
-               substeps: int | str | None = None) -> Any:
-    """A simulator of the scenario with the law at ``gains`` (a copy of the scenario's law)."""
+def _simulator(setup: MapSetup, cancel: threading.Event | None) -> Any:
+    """A simulator of the scenario (its own law): the set-up every run of a block shares."""
     from ..sim import Simulator
 
-    law = copy.deepcopy(setup.controller)
-    if gains:
-        apply_gains(law, gains)
-    kwargs = dict(setup.kwargs)
-    kwargs["substeps"] = setup.substeps if substeps is None else substeps
-    return Simulator(setup.plant, law, x0=setup.x0, cancel=cancel, **kwargs)
+    return Simulator(setup.plant, setup.controller, x0=setup.x0, cancel=cancel, **setup.kwargs)
 
 
-def substeps_for(setup: MapSetup) -> int | str:
-    """The sub-step count of a map with gain axes: the largest a simulator picks at the corners of
-    the gain ranges — so that every point, in whichever block it runs, is integrated alike (a live
-    gain change keeps a simulator's count) and accurately (more sub-steps never hurt accuracy)."""
-    if "substeps" in setup.kwargs:
-        return setup.kwargs["substeps"]
-    axes = [a for a in (setup.x, setup.y) if a.kind == "gain"]
-    if not axes:
-        return "auto"
-    corners = [{}]  # type: list[dict[str, float]]
-    for a in axes:
-        corners = [{**c, a.name: v} for c in corners for v in (a.low, a.high)]
-    return max(int(_simulator(setup, c, None, "auto").substeps) for c in corners)
+def _laws(setup: MapSetup, sim: Any, gains: dict[str, np.ndarray], n: int) -> Any:
+    """The laws of ``n`` points with their ``gains``, realized for ``sim`` (one per run: its
+    constants and its own automatic sub-steps); a point the engine refuses is named by its gains."""
+    from ..errors import SimulationError
+
+    at = [{k: float(v[i]) for k, v in gains.items()} for i in range(n)]
+    laws = [setup.law(g) for g in at]
+    try:
+        return sim.realize_laws(laws)
+    except SimulationError:
+        for g, law in zip(at, laws):  # the error path only: find the point, name its gains
+            try:
+                sim.realize_laws([law])
+            except SimulationError as exc:
+                where = ", ".join(f"{k}={v:g}" for k, v in g.items())
+                raise GridError(f"the grid point {where}: {exc}") from None
+        raise
 
 
 def run_map_block(setup: MapSetup, block: MapBlock, cancel: threading.Event | None = None) -> MapBlockResult:
     """Run one block of a map and return its points' metrics (one thread; see the module docstring)."""
     from ..errors import Cancelled
+    from ..sim._kernel import BATCH_LANES
     from ..sim.engine import steps_for
+    from ..sim.state import STATUS_RUNNING
 
+    flat = block.points
+    n = flat.size
+    params, x0, gains = setup.values(flat)
+    sim = _simulator(setup, cancel)
+    P = np.tile(sim.p, (n, 1))
+    for name, v in params.items():
+        P[:, sim.param_names.index(name)] = v
+    derive = getattr(setup.plant.compiled, "derive", None)
+    if derive is not None and params:
+        for row in P:
+            derive(row)
+    law_set = _laws(setup, sim, gains, n) if gains else None
+    subs = np.full(n, sim.substeps, dtype=np.int64) if law_set is None else law_set.substeps
+    N = steps_for(setup.t_final, sim.dt)
     record = bool(NEEDS_RECORD & set(setup.metrics))
-    points, statuses, values = [], [], []
-    sim: Any = None
-    ref: tuple[np.ndarray, np.ndarray] | None = None  # (t, r) on the record grid, the same for all
-    for group in block.groups:
-        if cancel is not None and cancel.is_set():
-            raise Cancelled("the map was cancelled")
-        params, x0, gains = setup.values(group)
-        at = {k: float(v[0]) for k, v in gains.items()}
-        if sim is None:
-            sim = _simulator(setup, at, cancel)
-        elif at:
-            apply_gains(sim.law, at)  # realized again at the next run_block
-        n = group.size
-        N = steps_for(setup.t_final, sim.dt)
-        P = np.tile(sim.p, (n, 1))
-        for name, v in params.items():
-            P[:, sim.param_names.index(name)] = v
-        derive = getattr(setup.plant.compiled, "derive", None)
-        if derive is not None and params:
-            for row in P:
-                derive(row)
-        state = sim.state.repeat(n, P)
-        if x0 is not None:
-            for blockname in ("x", "ym"):
-                state.block(blockname)[...] = x0
-            state.block("peak")[...] = np.abs(x0)
-        widths = sim.record_widths()
-        width = sum(widths.values())
-        noise = np.zeros((n, sim.noise_rows(N), sim.n_x))
-        # with only "stable" to judge, record just the last TAIL of the run (the rest unrecorded)
-        n_head = 0 if record or "stable" not in setup.metrics else N - max(1, int(round(TAIL * N)))
-        if n_head:
-            sim.run_block(state, noise[:, :0], np.empty((n, 0, width)), n_head)
-        n_rec = sim.record_rows(N - n_head, n_head) if (record or "stable" in setup.metrics) else 0
-        rec = np.empty((n, n_rec, width))
-        sim.run_block(state, noise, rec, N - n_head)
-        if sim.cancelled:
-            raise Cancelled("the map was cancelled")
-        status = state.status_names()
-        x = u = y = tail = None
-        t = np.zeros(0)
-        step = None
-        if n_rec:
-            x, u = _records(state, rec, widths, n_rec)
-            k_tail = max(1, int(round(TAIL * x.shape[1]))) if record else x.shape[1]
-            tail = x[:, -k_tail:, :]
-        if record:
-            assert x is not None
-            y = x[:, :, setup.track]
-            if ref is None:
-                t = np.arange(n_rec + 1) * sim.stride * sim.dt
-                t[-1] = N * sim.dt
-                ref = (t, _reference(setup, t))
-            t = ref[0]
-            step = Step.of(*ref)
-        got = evaluate(setup.metrics, t=t, x=x, u=u, y=y, step=step, status=status,
-                       peak=state.block("peak"), tail=tail, band=setup.band)
-        points.append(group)
-        statuses.append(status)
-        values.append(got)
-    return MapBlockResult(
-        np.concatenate(points), np.concatenate(statuses),
-        {m: np.concatenate([v[m] for v in values]) for m in setup.metrics},
-    )
+    # with only "stable" to judge, record just the last TAIL of the run (the rest unrecorded)
+    n_head = 0 if record or "stable" not in setup.metrics else N - max(1, int(round(TAIL * N)))
+    n_rec = sim.record_rows(N - n_head, n_head) if (record or "stable" in setup.metrics) else 0
+    widths = sim.record_widths()
+    width = sum(widths.values())
+    t = np.zeros(0)
+    step = None
+    if record:
+        t = np.arange(n_rec + 1) * sim.stride * sim.dt
+        t[-1] = N * sim.dt
+        step = Step.of(t, _reference(setup, t))
+    status = np.empty(n, dtype=object)
+    values = {m: np.empty(n) for m in setup.metrics}
+    for n_sub in np.unique(subs):  # runs of one sub-step count advance together, a lane block at a time
+        same = np.flatnonzero(subs == n_sub)
+        for a in range(0, same.size, BATCH_LANES):
+            if cancel is not None and cancel.is_set():
+                raise Cancelled("the map was cancelled")
+            idx = same[a:a + BATCH_LANES]
+            k = idx.size
+            state = sim.state.repeat(k, P[idx])
+            if law_set is not None:
+                law_set.put(state, idx)
+            if x0 is not None:  # each run from its own x0: as a Simulator built with it
+                for key in ("x", "ym"):
+                    state.block(key)[...] = x0[idx]
+                state.block("peak")[...] = np.abs(x0[idx])
+                state.n_events[:] = 0
+                state.status[:] = STATUS_RUNNING
+                state.beyond[...] = 0
+                for r in range(k):
+                    sim.initial_limits(state, r, x0[idx[r]])
+            noise = np.zeros((k, sim.noise_rows(N), sim.n_x))  # none: a map refuses noise
+            if n_head:
+                sim.run_block(state, noise[:, :0], np.empty((k, 0, width)), n_head, substeps=int(n_sub))
+            rec = np.empty((k, n_rec, width))
+            sim.run_block(state, noise, rec, N - n_head, substeps=int(n_sub))
+            if sim.cancelled:
+                raise Cancelled("the map was cancelled")
+            st = state.status_names()
+            y = tail = None
+            if n_rec:  # the samples the metrics read: the tracked state, all states over the tail
+                k_tail = max(1, int(round(TAIL * (n_rec + 1)))) if record else n_rec + 1
+                tail = _samples(state, rec, widths, n_rec, n_rec + 1 - k_tail, slice(None))
+                if record:
+                    y = _samples(state, rec, widths, n_rec, 0, slice(setup.track, setup.track + 1))[:, :, 0]
+            got = evaluate(setup.metrics, t=t, y=y, step=step, status=st, peak=state.block("peak"),
+                           upeak=state.block("upeak"), tail=tail, band=setup.band)
+            status[idx] = st
+            for m in setup.metrics:
+                values[m][idx] = got[m]
+    return MapBlockResult(flat, status, values)
 
 
-def _records(
-    state: Any, rec: np.ndarray, widths: dict[str, int], n_rec: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """(x, u) of a block's records — x (runs, n_rec + 1, n_x) with the final state appended, u
-    (runs, n_rec, n_u) the applied input — NaN where a run that stopped early recorded nothing."""
+def _samples(state: Any, rec: np.ndarray, widths: dict[str, int], n_rec: int, first: int,
+             cols: slice) -> np.ndarray:
+    """States ``cols`` of a block's records from row ``first`` on, with the final state appended:
+    (runs, n_rec + 1 − first, columns) — NaN where a run that stopped early recorded nothing."""
+    keys = list(widths)
+    a = sum(widths[k] for k in keys[:keys.index("x")])  # where x starts in a record row
+    c0, c1, _ = cols.indices(widths["x"])
     seen = np.minimum(state.n_recorded, n_rec)
-    valid = np.arange(n_rec)[None, :] < seen[:, None]
-    off, o = {}, 0
-    for key, w in widths.items():
-        off[key] = (o, o + w)
-        o += w
-    n, n_x = rec.shape[0], widths["x"]
-    x = np.full((n, n_rec + 1, n_x), np.nan)
-    x[:, :n_rec] = np.where(valid[:, :, None], rec[:, :, off["x"][0]:off["x"][1]], np.nan)
+    n = rec.shape[0]
+    out = np.full((n, n_rec + 1 - first, c1 - c0), np.nan)
+    valid = np.arange(first, n_rec)[None, :] < seen[:, None]
+    out[:, :-1] = np.where(valid[:, :, None], rec[:, first:n_rec, a + c0:a + c1], np.nan)
     done = seen >= n_rec  # runs that recorded every row also reached the end
-    x[done, n_rec] = state.block("x")[done]
-    a, b = off["ua"]
-    return x, np.where(valid[:, :, None], rec[:, :, a:b], np.nan)
+    out[done, -1] = state.block("x")[done, c0:c1]
+    return out
 
 
 def _reference(setup: MapSetup, t: np.ndarray) -> np.ndarray:
@@ -354,7 +343,6 @@ def grid_map(
     setup = MapSetup(plant, controller, float(t_final), x, y, tuple(metrics), names.index(track), x0, band,
                      dict(kwargs))
     _check_points(setup)
-    setup = MapSetup(**{**setup.__dict__, "substeps": substeps_for(setup)})
     ex = executor or LocalExecutor()  # a LocalExecutor holds nothing between runs: nothing to close
     size = block or _block_size(setup, ex.workers)
     todo = plan(setup, size)

@@ -1,9 +1,9 @@
 """What a map colours: one number per run, computed from its recorded samples, for many runs at once.
 
-Every metric is a vectorized function of a block of runs' records — ``x`` (runs, samples, n_x),
-the applied input ``u`` (runs, samples, n_u), the tracked state ``y`` = ``x[..., j]`` and the
-reference ``r`` (samples,), shared by the runs — on the time grid ``t`` (samples,), with the
-run's status.  The step they measure starts at ``t0``, the first sample where the reference
+Every metric is a vectorized function of a block of runs' records — the tracked state ``y`` =
+``x[..., j]`` (runs, samples) and the reference ``r`` (samples,), shared by the runs — on the time
+grid ``t`` (samples,), with the run's status and the largest |x_i| and |u_j| the engine kept over
+every step.  The step they measure starts at ``t0``, the first sample where the reference
 differs from its initial value (0 when it never changes), from ``y0 = y(t0)`` towards the final
 reference ``r∞ = r(T)``; with ``s = sign(r∞ − y0)`` and ``Δ = |r∞ − y0|``:
 
@@ -41,8 +41,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "peak_effort": ("input", "largest |u| applied"),
     "tripped": ("", "a limit stopped the run (1) or not (0)"),
 }
-#: metrics that need every recorded sample of a run; ``stable`` needs only the last TAIL of it
-NEEDS_RECORD = frozenset({"overshoot", "peak_time", "settling_time", "peak_effort"})
+#: metrics that need every recorded sample of a run; ``stable`` needs only the last TAIL of it, and
+#: ``peak_effort`` none (the engine keeps each run's largest |u| applied)
+NEEDS_RECORD = frozenset({"overshoot", "peak_time", "settling_time"})
 #: the part of a run, at its end, in which a stable run must be at rest
 TAIL = 0.1
 
@@ -103,11 +104,12 @@ def at_rest(tail: np.ndarray, peak: np.ndarray, *, rel: float = 0.02) -> np.ndar
     return np.all(ok, axis=(1, 2)) & np.all(np.isfinite(tail), axis=(1, 2))
 
 
-def evaluate(names: tuple[str, ...], *, t: np.ndarray, x: np.ndarray | None, u: np.ndarray | None,
-             y: np.ndarray | None, step: Step | None, status: np.ndarray, peak: np.ndarray,
-             tail: np.ndarray | None, band: float = 0.02) -> dict[str, np.ndarray]:
+def evaluate(names: tuple[str, ...], *, t: np.ndarray, y: np.ndarray | None, step: Step | None,
+             status: np.ndarray, peak: np.ndarray, upeak: np.ndarray, tail: np.ndarray | None,
+             band: float = 0.02) -> dict[str, np.ndarray]:
     """The requested metrics of a block of runs (``status``: "running", "stopped", "non-finite";
-    ``peak``: max |x| over each run; ``tail``: the samples of the last :data:`TAIL` of each run)."""
+    ``peak``, ``upeak``: max |x_i|, max |u_j| applied over each run (runs, n_x), (runs, n_u);
+    ``tail``: the samples of the last :data:`TAIL` of each run)."""
     out: dict[str, np.ndarray] = {}
     completed = status == "running"
     if "tripped" in names:
@@ -121,7 +123,5 @@ def evaluate(names: tuple[str, ...], *, t: np.ndarray, x: np.ndarray | None, u: 
         resp["settling_time"] = np.where(completed, resp["settling_time"], np.nan)
         out.update({k: v for k, v in resp.items() if k in names})
     if "peak_effort" in names:
-        assert u is not None
-        with np.errstate(invalid="ignore"):
-            out["peak_effort"] = np.nanmax(np.abs(u), axis=(1, 2))
+        out["peak_effort"] = np.max(upeak, axis=1, initial=0.0)
     return {k: out[k] for k in names}
