@@ -192,6 +192,9 @@ def test_bad_grids_are_refused_before_any_run(pv, monkeypatch) -> None:  # type:
         grid_map(b.plant, b.controller, x=kp, y=parse_axis("param:Beq=-2:3:3"), t_final=1.0, **kw)
     with pytest.raises(PendulabError, match="metric 'speed'"):
         grid_map(b.plant, b.controller, x=kp, y=kv, t_final=1.0, metrics=("speed",), **kw)
+    with pytest.raises(GridError, match=r"the grid point Kp=50, Kv=1e\+08: the closed loop is too stiff for "
+                                        r"dt=0.001 s.*from state 'x_c_dot'"):
+        grid_map(b.plant, b.controller, x=kp, y=parse_axis("gain:Kv=1:1e8:10"), t_final=1.0, **kw)
     monkeypatch.setattr(grid, "_available_memory", lambda: 2**12)  # a machine with 4 KiB free
     with pytest.raises(GridError, match=r"a 10 × 10 grid is 100 runs; their results would take 9.38 KiB, "
                                         r"more than half the memory available \(4 KiB\)"):

@@ -134,7 +134,8 @@ def _laws(setup: MapSetup, sim: Any, gains: dict[str, np.ndarray], n: int) -> An
                 sim.realize_laws([law])
             except SimulationError as exc:
                 where = ", ".join(f"{k}={v:g}" for k, v in g.items())
-                raise GridError(f"the grid point {where}: {exc}") from None
+                why = str(exc).removeprefix("laws[0]: ")
+                raise GridError(f"the grid point {where}: {why}") from None
         raise
 
 
@@ -384,6 +385,12 @@ def _check_points(setup: MapSetup) -> None:
                     apply_gains(law, {a.name: v})
                 except PendulabError as exc:
                     raise GridError(f"gain:{a.name}={v:g} rejected by {type(law).__name__}: {exc}") from None
+        # the corners of the gain ranges as the engine runs them (a loop too stiff for dt is named)
+        corners: list[dict[str, float]] = [{}]
+        for a in gains:
+            corners = [{**c, a.name: v} for c in corners for v in (a.low, a.high)]
+        _laws(setup, _simulator(setup, None), {k: np.array([c[k] for c in corners]) for k in corners[0]},
+              len(corners))
 
 
 def _block_size(setup: MapSetup, workers: int) -> int:
