@@ -72,28 +72,17 @@ def timed(argv: list[str], env: dict[str, str]) -> float:
     return dt
 
 
-LONG_RUN = """
-title = "long"
-duration = 20000.0
-record_stride = 1000
-x0 = [0.0, 0.1, 0.0, 0.0]
-[plant]
-name = "ip02-sip"
-preset = "long"
-[controller]
-law = "state-feedback"
-K = [-44.72, 200.80, -49.77, 27.38]
-"""
+#: a 2e7-step SIP run (shared with the tests that interrupt one)
+LONG_RUN = ROOT / "tests" / "data" / "sip_long_run.toml"
 
 
-def ctrl_c(env: dict[str, str], log: Path | None, folder: Path) -> float:
+def ctrl_c(env: dict[str, str], log: Path | None) -> float:
     """Seconds from SIGINT to the exit of ``pendulab simulate`` of a 2e7-step run, sent once the
     run is under way: 1 s after the daemon's child logged the command (daemon), or 6 s after the
     start (in-process: past its imports on a loaded machine; an earlier signal also exits 130)."""
     import signal
 
-    scn = folder / "long.toml"
-    scn.write_text(LONG_RUN)
+    scn = LONG_RUN
     before = log.read_text() if log is not None and log.exists() else ""
     proc = subprocess.Popen([PENDULAB, "simulate", str(scn)], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
@@ -164,12 +153,10 @@ def main() -> None:
         session = {"first_command_no_daemon_s": first, "daemon_start_to_ready_s": ready,
                    "daemon_rss_mib": rss_mib(pid) if pid else None}
         logs = list(Path(runtime).glob("d-*.log"))
-        scratch = Path(tempfile.mkdtemp(prefix="pdl-bench-run-"))
         session["ctrl_c_s"] = {
-            "daemon": stats([ctrl_c(on, logs[0] if logs else None, scratch) for _ in range(3)]),
-            "in_process": stats([ctrl_c(off, None, scratch) for _ in range(3)]),
+            "daemon": stats([ctrl_c(on, logs[0] if logs else None) for _ in range(3)]),
+            "in_process": stats([ctrl_c(off, None) for _ in range(3)]),
         }
-        shutil.rmtree(scratch, ignore_errors=True)
         for name, argv in {"interpreter start": [sys.executable, "-c", "pass"],
                            "import control": [sys.executable, "-c", "import control"]}.items():
             timed(argv, off)

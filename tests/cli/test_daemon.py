@@ -137,20 +137,8 @@ def test_working_folder_and_environment_are_the_callers(runtime: dict[str, str],
     assert code == 0 and r.stdout == narrow != wide  # argparse wrapped the help to the caller's COLUMNS
 
 
-LONG = """
-title = "long"
-duration = 20000.0
-record_stride = 1000
-x0 = [0.0, 0.1, 0.0, 0.0]
-
-[plant]
-name = "ip02-sip"
-preset = "long"
-
-[controller]
-law = "state-feedback"
-K = [-44.72, 200.80, -49.77, 27.38]
-"""
+#: a 2e7-step SIP run (tests/data: shared with tests/sim/test_robust.py and benchmarks/cli_latency.py)
+LONG = (Path(__file__).resolve().parents[1] / "data" / "sip_long_run.toml").read_text()
 
 
 def _wait_for(pred: object, timeout: float, what: str) -> None:

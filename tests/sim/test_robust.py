@@ -192,25 +192,13 @@ def test_sliced_kernel_calls_give_the_same_run_bit_for_bit() -> None:
     np.testing.assert_array_equal(mc.x, ref.x)
 
 
-SCENARIO = """
-title = "long"
-duration = 30000.0
-record_stride = 1000
-x0 = [0.0, 0.1, 0.0, 0.0]
-
-[plant]
-name = "ip02-sip"
-preset = "long"
-
-[controller]
-law = "state-feedback"
-K = [-44.72, 200.80, -49.77, 27.38]
-"""
+#: a 2e7-step SIP run (tests/data: shared with tests/cli/test_daemon.py and benchmarks/cli_latency.py)
+LONG_RUN = Path(__file__).resolve().parents[1] / "data" / "sip_long_run.toml"
 
 
 # The child runs the scenario shortly once (imports, the plant's kernel), then runs it long and
 # says "running" when the first slice of that run's compiled loop has returned: the signal is sent
-# only then, so it lands inside the run's slice loop (3e7 steps: 150 slices, seconds of compiled
+# only then, so it lands inside the run's slice loop (2e7 steps: 100 slices, seconds of compiled
 # work) and tests the run's cancellation, not the start-up.  (A Ctrl-C in the set-up: below.)
 CHILD = """
 import sys
@@ -244,12 +232,10 @@ def _interrupt(args: list[str], until: str) -> tuple[int, str, str]:
     return proc.returncode, line + out, err
 
 
-def test_ctrl_c_interrupts_a_long_cli_simulation(tmp_path: Path) -> None:
-    path = tmp_path / "long.toml"
-    path.write_text(SCENARIO)
-    code, out, err = _interrupt([sys.executable, "-c", CHILD, str(path)], "running")
+def test_ctrl_c_interrupts_a_long_cli_simulation() -> None:
+    code, out, err = _interrupt([sys.executable, "-c", CHILD, str(LONG_RUN)], "running")
     steps_done = int(out.split()[1])
-    assert 0 < steps_done < 30_000_000, out  # one slice done, the run going on
+    assert 0 < steps_done < 20_000_000, out  # one slice done, the run going on
     assert code == 130, (out, err)
     assert err.strip() == "pendulab: interrupted", err
     assert "Traceback" not in err
