@@ -110,7 +110,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 daemon.spawn(words)  # for the next command; nothing when one runs already
             except Exception:  # noqa: BLE001 — the daemon is a convenience, never an error
                 pass
+            _leave_to_the_exit()
     return _run(argv)
+
+
+def _leave_to_the_exit() -> None:
+    """Spare the program's exit the interpreter's last garbage collections: they walk every object
+    the command left (sympy's caches, numba's compiler, matplotlib) — 0.3–0.9 s after a simulation
+    on a loaded 2-core machine, 0.07 s with the objects frozen.  Only for the ``pendulab`` program,
+    after its command (which has closed its files); the process ends right after."""
+    import gc
+
+    gc.freeze()
 
 
 def _run(argv: Sequence[str]) -> int:
