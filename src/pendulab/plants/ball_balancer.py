@@ -33,9 +33,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ..errors import ParameterError
 from .base import LagrangianPlant, Signal
-from .params import Parameters, Preset, param
+from .params import Parameters, Preset, RelationError, first_bad, param, value_at
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -61,18 +60,22 @@ class BallBalancerParams(Parameters):
 
     presets: ClassVar[dict[str, Preset]] = {"paper": Preset({}, _TABLE1)}
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not 2.0 * self.r_arm < self.L_plate:
-            raise ParameterError(
-                f"parameters r_arm = {self.r_arm!r} m and L_plate = {self.L_plate!r} m are not allowed "
+    def _check_relations(self) -> None:
+        r_arm, rb, L = (np.asarray(v, dtype=np.float64) for v in (self.r_arm, self.rb, self.L_plate))
+        i = first_bad(~(2.0 * r_arm < L))
+        if i is not None:
+            a, b = value_at(r_arm, i), value_at(L, i)
+            raise RelationError(
+                f"parameters r_arm = {a!r} m and L_plate = {b!r} m are not allowed "
                 "together: the link geometry sin β = (2 r_arm / L_plate) sin θ gives a plate angle β for "
-                f"every servo angle θ only when 2 r_arm < L_plate, i.e. r_arm < {self.L_plate / 2:g} m"
+                f"every servo angle θ only when 2 r_arm < L_plate, i.e. r_arm < {b / 2:g} m", i
             )
-        if not 2.0 * self.rb < self.L_plate:
-            raise ParameterError(
-                f"parameters rb = {self.rb!r} m and L_plate = {self.L_plate!r} m are not allowed together: "
-                f"the ball must fit on the plate, 2 rb < L_plate (rb < {self.L_plate / 2:g} m)"
+        i = first_bad(~(2.0 * rb < L))
+        if i is not None:
+            a, b = value_at(rb, i), value_at(L, i)
+            raise RelationError(
+                f"parameters rb = {a!r} m and L_plate = {b!r} m are not allowed together: "
+                f"the ball must fit on the plate, 2 rb < L_plate (rb < {b / 2:g} m)", i
             )
 
     @property

@@ -76,7 +76,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .base import LagrangianPlant, Signal
-from .params import Parameters, Preset, check_on_segment, param
+from .params import Parameters, Preset, RelationError, check_on_segment, first_bad, param, value_at
 
 if TYPE_CHECKING:  # sympy is imported where the equations are built, not by ``import pendulab``
     import sympy as sp
@@ -150,8 +150,7 @@ class FurutaParams(Parameters):
         ),
     }
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _check_relations(self) -> None:
         # the pendulum hangs from its pivot: its mass lies between pivot and tip (the arm's may not:
         # a counterweight behind joint A is allowed)
         check_on_segment(self, mass="m2", length="L2", centre="l2", inertias=("I2yy", "I2zz"),
@@ -160,14 +159,15 @@ class FurutaParams(Parameters):
             ("arm", ("I1xx", "I1yy", "I1zz")),
             ("pendulum", ("I2xx", "I2yy", "I2zz")),
         ):
-            moments = {k: getattr(self, k) for k in (a, b, c)}
+            moments = {k: np.asarray(getattr(self, k), dtype=np.float64) for k in (a, b, c)}
             for k, v in moments.items():
                 others = sum(moments.values()) - v
-                if v > others * (1.0 + 1e-9):
-                    raise ParameterError(
-                        f"parameter {k} = {v!r} kg·m² is not allowed: principal moments of the "
+                i = first_bad(v > others * (1.0 + 1e-9))
+                if i is not None:
+                    raise RelationError(
+                        f"parameter {k} = {value_at(v, i)!r} kg·m² is not allowed: principal moments of the "
                         f"{body} obey the triangle inequality, so {k} ≤ the sum of the other two "
-                        f"({others:g} kg·m²)"
+                        f"({value_at(others, i):g} kg·m²)", i
                     )
 
     @classmethod

@@ -106,8 +106,7 @@ class IP02PendulumParams(IP02CartParams):
         float(np.deg2rad(20.0)), unit="rad", description="inverted-pendulum watchdog |α|"
     )
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _check_relations(self) -> None:
         check_on_segment(self, mass="Mp", length="Lp", centre="lp", inertias=("Ip",), body="pendulum")
 
     _medium: ClassVar[dict[str, float]] = {"Mp": 0.127, "Lp": 0.3365, "lp": 0.1778, "Ip": 1.20e-3}

@@ -95,6 +95,13 @@ class Parameters:
                     f"{md.get('description', f.name)} must be in {_interval(lo, hi, lo_incl)}"
                     f"{self._scale_note(f.name, v)}"
                 )
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        """The checks across fields (none here; a subclass's physics may demand some).  Written with
+        numpy comparisons (:func:`first_bad`, :func:`value_at`), so that they also run on every
+        field as a column of many sets at once (:meth:`check_many`); raise :class:`RelationError`.
+        """
 
     @classmethod
     def admissible(cls, name: str) -> tuple[float, float, bool]:
@@ -157,9 +164,8 @@ class Parameters:
     def check_many(self, columns: Mapping[str, np.ndarray]) -> None:
         """Validate many sets at once: this set with ``columns[name][i]`` for run i.
 
-        The fields' ranges are checked on whole columns; a class with checks across fields (its
-        own ``__post_init__``) is checked set by set.  Raises ``ParameterError`` naming the first
-        bad run, value and allowed range.
+        The fields' ranges and the checks across fields (:meth:`_check_relations`) run on whole
+        columns.  Raises ``ParameterError`` naming the first bad run, value and allowed range.
         """
         fields = {f.name: f for f in dataclasses.fields(self)}
         n = 0
@@ -179,12 +185,20 @@ class Parameters:
                     self.replace(**{name: float(v[i])})
                 except ParameterError as exc:
                     raise ParameterError(f"run {i}: {exc}") from None
-        if type(self).__post_init__ is not Parameters.__post_init__:
-            for i in range(n):
-                try:
-                    self.replace(**{k: float(np.asarray(c)[i]) for k, c in columns.items()})
-                except ParameterError as exc:
-                    raise ParameterError(f"run {i}: {exc}") from None
+        if type(self)._check_relations is Parameters._check_relations or n == 0:
+            return
+        cols = {name: np.broadcast_to(np.asarray(columns.get(name, getattr(self, name)), dtype=np.float64),
+                                      (n,)) for name in fields}
+        found: RelationError | None = None
+        while n > 0:  # a check's first failing set; then the sets before it, until they all pass
+            try:
+                type(self)._check_relations(_Columns({k: v[:n] for k, v in cols.items()}))  # type: ignore[arg-type]
+            except RelationError as exc:
+                found, n = exc, exc.run
+            else:
+                break
+        if found is not None:
+            raise ParameterError(f"run {found.run}: {found}") from None
 
     # -- views -------------------------------------------------------------------------------------
     def as_dict(self) -> dict[str, float]:
@@ -252,8 +266,35 @@ class Parameters:
         return start.replace(**table)
 
 
+class RelationError(ParameterError):
+    """A check across fields failed; ``run`` is the failing set's index when the fields were columns."""
+
+    def __init__(self, message: str, run: int = 0) -> None:
+        super().__init__(message)
+        self.run = run
+
+
+def first_bad(bad: Any) -> int | None:
+    """The index of the first True in ``bad`` (a bool, or a column of them), or None."""
+    idx = np.flatnonzero(np.atleast_1d(np.asarray(bad, dtype=bool)))
+    return int(idx[0]) if idx.size else None
+
+
+def value_at(v: Any, i: int) -> float:
+    """Entry ``i`` of a column, or the value itself (a field the sets share)."""
+    a = np.atleast_1d(np.asarray(v, dtype=np.float64))
+    return float(a[i] if a.size > 1 else a[0])
+
+
+class _Columns:
+    """Every field of many parameter sets as a column (n,), for :meth:`Parameters._check_relations`."""
+
+    def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
+        self.__dict__.update(columns)
+
+
 def check_on_segment(
-    p: Parameters, *, mass: str, length: str, centre: str, inertias: tuple[str, ...], body: str
+    p: Any, *, mass: str, length: str, centre: str, inertias: tuple[str, ...], body: str
 ) -> None:
     """The relations between the fields of a body whose mass lies on a segment [0, L] from its pivot.
 
@@ -262,22 +303,29 @@ def check_on_segment(
     [0, L] with mean l is at most (L − l)(l − 0) (Bhatia & Davis, *Amer. Math. Monthly* 107, 2000),
     reached by the mass split between the two ends.
 
+    ``p`` is one parameter set, or many as columns (:meth:`Parameters.check_many`).
+
     Raises:
-        ParameterError: naming the fields, their values and the bound.
+        RelationError: naming the fields, their values and the bound (and the first failing set).
     """
-    m, L, c = (float(getattr(p, k)) for k in (mass, length, centre))
-    if c > L:
-        raise ParameterError(
+    M, Ls, C = (np.asarray(getattr(p, k), dtype=np.float64) for k in (mass, length, centre))
+    i = first_bad(C > Ls)
+    if i is not None:
+        c, L = value_at(C, i), value_at(Ls, i)
+        raise RelationError(
             f"parameters {centre} = {c!r} m and {length} = {L!r} m are not allowed together: the {body}'s "
-            f"centre of mass must lie on the {body}, 0 < {centre} ≤ {length}"
+            f"centre of mass must lie on the {body}, 0 < {centre} ≤ {length}", i
         )
-    bound = m * c * (L - c)
+    bounds = M * C * (Ls - C)
     for name in inertias:
-        value = float(getattr(p, name))
-        if value > bound * (1.0 + 1e-9):
-            raise ParameterError(
+        values = np.asarray(getattr(p, name), dtype=np.float64)
+        i = first_bad(values > bounds * (1.0 + 1e-9))
+        if i is not None:
+            m, L, c, value, bound = (value_at(v, i) for v in (M, Ls, C, values, bounds))
+            raise RelationError(
                 f"parameter {name} = {value!r} kg·m² is not allowed with {mass} = {m!r} kg, "
                 f"{length} = {L!r} m, {centre} = {c!r} m: a {body} whose mass lies between its pivot and "
                 "its tip has "
-                f"{name} ≤ {mass}·{centre}·({length} − {centre}) = {bound:.6g} kg·m² about its centre of mass"
+                f"{name} ≤ {mass}·{centre}·({length} − {centre}) = {bound:.6g} kg·m² about its centre "
+                "of mass", i,
             )
