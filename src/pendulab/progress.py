@@ -117,32 +117,52 @@ class Bar:
 
 
 class Ticker:
-    """A line that says what runs and for how long, for work whose size is unknown (a compile).
+    """A line that says what runs and for how long, for work whose size is unknown (a compile, the
+    set-up of a long command).
 
     Nothing is printed when the work ends within ``delay`` seconds; otherwise the line ticks every
-    second and ends with the total time.
+    second and ends with the total time — or, with ``keep=False``, is wiped (the set-up of a command
+    whose progress bar takes the line over).  :meth:`say` changes what the line says (the next stage).
     """
 
     def __init__(self, what: str, *, delay: float = 1.0, enabled: bool | None = None,
-                 stream: IO[str] | None = None) -> None:
+                 stream: IO[str] | None = None, keep: bool = True) -> None:
         self.what = what
         self.delay = delay
+        self.keep = keep
         self.stream = sys.stderr if stream is None else stream
         self.on = (interactive(self.stream) and not _quiet()) if enabled is None else bool(enabled)
         self._stop = threading.Event()
+        self._lock = threading.Lock()
         self._shown = False
+        self._width = 0
         self._thread: threading.Thread | None = None
         self._t0 = 0.0
+
+    def _write(self, text: str) -> None:
+        with self._lock:
+            self.stream.write("\r" + text.ljust(self._width))
+            self._width = len(text)
+            self.stream.flush()
+
+    def _line(self) -> str:
+        return f"{self.what} … {time.monotonic() - self._t0:.0f} s"
 
     def _run(self) -> None:
         if self._stop.wait(self.delay):
             return
         while True:
             self._shown = True
-            self.stream.write(f"\r{self.what} … {time.monotonic() - self._t0:.0f} s")
-            self.stream.flush()
+            self._write(self._line())
             if self._stop.wait(1.0):
                 return
+
+    def say(self, what: str) -> None:
+        """What the line says from now on (shown at once when the line is up)."""
+        self.what = what
+        if self.on and not self._stop.is_set() and time.monotonic() - self._t0 >= self.delay:
+            self._shown = True
+            self._write(self._line())
 
     def __enter__(self) -> Ticker:
         self._t0 = time.monotonic()
@@ -152,13 +172,26 @@ class Ticker:
         return self
 
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        self.close(ok=exc_type is None)
+
+    def close(self, *, ok: bool = True) -> None:
+        """End the line (done, or "stopped" when not ``ok``); the first call only."""
+        if self._stop.is_set():
+            return
         self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
-            if self._shown:
-                end = "done" if exc_type is None else "stopped"
-                self.stream.write(f"\r{self.what} … {end} in {time.monotonic() - self._t0:.1f} s\n")
-                self.stream.flush()
+        if self._thread is None:
+            return
+        self._thread.join()
+        if not self._shown:
+            return
+        if self.keep or not ok:
+            end = "done" if ok else "stopped"
+            self._write(f"{self.what} … {end} in {time.monotonic() - self._t0:.1f} s")
+            self.stream.write("\n")
+        else:  # wiped: the line is the next bar's
+            self._write("")
+            self.stream.write("\r")
+        self.stream.flush()
 
 
 def _quiet() -> bool:

@@ -69,6 +69,24 @@ def test_json_contract_progress_bar_and_draws() -> None:
     assert set(d["states"][0]["peak_abs"]) == {"p05", "median", "p95"}
 
 
+def test_a_long_command_says_what_it_prepares_before_its_bar(capsys: pytest.CaptureFixture[str],
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """From its start a sweep (on a terminal, here forced with --progress) says what it prepares —
+    reading, designing, drawing — until the runs' bar takes the line over; with --json, nothing."""
+    from pendulab.cli import common
+
+    monkeypatch.setattr(common, "PREPARING_DELAY", 0.0)  # every stage shown, however quick
+    args = ["sweep", SIP, "--samples", "20", "--vary", "Mp=±10%", "--duration", "0.2"]
+    assert main([*args, "--progress"]) == 0
+    err = capsys.readouterr().err
+    stages = ["sweep: starting", "sweep: reading the scenario", "sweep: designing the controller",
+              "sweep: drawing 20 parameter sets", "sweep ["]
+    at = [err.find(s) for s in stages[:1]] + [err.find(f"\r{s}") for s in stages[1:]]
+    assert -1 not in at[:1] + at[-1:] and at == sorted(at), err  # in order, the bar last
+    assert main([*args, "--json"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_text_table_and_reproducible_seed(capsys: pytest.CaptureFixture[str]) -> None:
     argv = [
         "sweep",

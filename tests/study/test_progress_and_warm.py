@@ -51,6 +51,31 @@ def test_ticker_appears_only_when_the_work_outlasts_its_delay() -> None:
     assert slow.getvalue().startswith("\rcompiling the kernel … ") and "done in" in slow.getvalue()
 
 
+def test_a_set_up_line_says_each_stage_and_is_wiped_for_the_bar() -> None:
+    out = io.StringIO()
+    with Ticker("sweep: starting", delay=0.0, enabled=True, stream=out, keep=False) as line:
+        time.sleep(0.1)
+        line.say("sweep: drawing 1,000,000 parameter sets")
+        time.sleep(0.05)
+        line.close()  # the bar's turn: the line is wiped, nothing ticks any more
+        text = out.getvalue()
+        time.sleep(1.2)
+    assert out.getvalue() == text  # closed once, for good
+    assert text.startswith("\rsweep: starting … 0 s")
+    assert "\rsweep: drawing 1,000,000 parameter sets … 0 s" in text
+    last = text.rsplit("\r", 2)
+    assert last[-1] == "" and last[-2].strip() == "" and "done" not in text  # wiped, no "done" line
+
+
+def test_a_set_up_line_that_fails_says_stopped() -> None:
+    out = io.StringIO()
+    with pytest.raises(KeyboardInterrupt), Ticker("map: starting", delay=0.0, enabled=True, stream=out,
+                                                  keep=False):
+        time.sleep(0.05)
+        raise KeyboardInterrupt
+    assert "map: starting … stopped in" in out.getvalue() and out.getvalue().endswith("\n")
+
+
 def test_warm_compiles_a_plant_and_says_how_long_each_stage_took() -> None:
     (w,) = warm(["dc-motor"], processes=1)
     assert w.plant == "dc-motor" and w.total_s >= w.kernel_s >= 0.0

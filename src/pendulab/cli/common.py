@@ -49,6 +49,19 @@ def progress_of(args: Any) -> bool | None:
     return False if getattr(args, "json", False) else None
 
 
+#: seconds of set-up after which a long command says what it prepares
+PREPARING_DELAY = 0.2
+
+
+def preparing(command: str, args: Any) -> Any:
+    """The line a long command shows on a terminal from its start until its progress bar takes the
+    line over — what it prepares (``with preparing("sweep", args) as line: line.say(...)``);
+    nothing on a pipe or with --json (:func:`progress_of`)."""
+    from ..progress import Ticker
+
+    return Ticker(f"{command}: starting", delay=PREPARING_DELAY, enabled=progress_of(args), keep=False)
+
+
 def format_matrix(name: str, M: Any, digits: int = 4) -> str:
     arr = np.atleast_2d(np.asarray(M, dtype=float))
     cells = [[f"{v:.{digits}g}" for v in row] for row in arr]

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import math
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import PendulabError
-from .common import add_progress_arguments, print_json, progress_of
+from .common import add_progress_arguments, preparing, print_json, progress_of
 from .sweep import add_executor_arguments, open_executor
 
 HELP = """examples:
@@ -109,46 +110,52 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..scenario import build, load_scenario
-    from ..study.grid import parse_axis
-    from ..study.maps import grid_map
-    from ..study.metrics import METRICS
-    from ..study.store import check_target
-    from .simulate import PLOT_FORMATS, _writable
+    with preparing("map", args) as line, ExitStack() as stack:  # until the map's own bar
+        from ..scenario import build, load_scenario
+        from ..study.grid import parse_axis
+        from ..study.maps import grid_map
+        from ..study.metrics import METRICS
+        from ..study.store import check_target
+        from .simulate import PLOT_FORMATS, _writable
 
-    s = _settings(args)
-    x, y = parse_axis(s["x"], "--x"), parse_axis(s["y"], "--y")
-    if s["duration"] is not None and not (math.isfinite(s["duration"]) and s["duration"] > 0):
-        raise PendulabError(f"--duration {s['duration']!r}: must be a finite time > 0 s")
-    plot = _writable("--plot", args.plot, PLOT_FORMATS) if args.plot else None
-    if args.out is not None:
-        check_target(args.out)
-    scn = load_scenario(Path(s["scenario"]))
-    built = build(scn)
-    kwargs = {k: v for k, v in built.simulator_kwargs.items() if k != "seed"}
-    t_final = built.t_final if s["duration"] is None else float(s["duration"])
-    metrics = tuple(s["metrics"] or METRICS)
-    for m in metrics:
-        if m not in METRICS:
-            raise PendulabError(f"--metric {m!r}: allowed are {', '.join(METRICS)}")
-    specs = _design_specs(scn)
-    contours = s["contours"] if s["contours"] is not None else {
-        k: v for k, v in specs.items() if k in metrics and {x.kind, y.kind} == {"gain"}}
-    for name in contours:
-        if name not in metrics:
-            raise PendulabError(f"--contour {name}: the metric {name!r} is not computed; add --metric {name}")
-    plot_metric = s["plot_metric"] or metrics[0]
-    if plot_metric not in metrics:
-        raise PendulabError(f"--plot-metric {plot_metric!r}: not among the metrics computed "
-                            f"({', '.join(metrics)})")
-    describe = {"scenario": str(s["scenario"]), "title": s["title"] or scn.title,
-                "input_unit": built.plant.input_units[0] if built.plant.input_units else "",
-                **_limits(kwargs.get("limits", ()), built.plant)}
-    with open_executor(args) as ex:
+        s = _settings(args)
+        x, y = parse_axis(s["x"], "--x"), parse_axis(s["y"], "--y")
+        if s["duration"] is not None and not (math.isfinite(s["duration"]) and s["duration"] > 0):
+            raise PendulabError(f"--duration {s['duration']!r}: must be a finite time > 0 s")
+        plot = _writable("--plot", args.plot, PLOT_FORMATS) if args.plot else None
+        if args.out is not None:
+            check_target(args.out)
+        line.say("map: reading the scenario")
+        scn = load_scenario(Path(s["scenario"]))
+        line.say("map: designing the controller")
+        built = build(scn)
+        kwargs = {k: v for k, v in built.simulator_kwargs.items() if k != "seed"}
+        t_final = built.t_final if s["duration"] is None else float(s["duration"])
+        metrics = tuple(s["metrics"] or METRICS)
+        for m in metrics:
+            if m not in METRICS:
+                raise PendulabError(f"--metric {m!r}: allowed are {', '.join(METRICS)}")
+        specs = _design_specs(scn)
+        contours = s["contours"] if s["contours"] is not None else {
+            k: v for k, v in specs.items() if k in metrics and {x.kind, y.kind} == {"gain"}}
+        for name in contours:
+            if name not in metrics:
+                raise PendulabError(f"--contour {name}: the metric {name!r} is not computed; "
+                                    f"add --metric {name}")
+        plot_metric = s["plot_metric"] or metrics[0]
+        if plot_metric not in metrics:
+            raise PendulabError(f"--plot-metric {plot_metric!r}: not among the metrics computed "
+                                f"({', '.join(metrics)})")
+        describe = {"scenario": str(s["scenario"]), "title": s["title"] or scn.title,
+                    "input_unit": built.plant.input_units[0] if built.plant.input_units else "",
+                    **_limits(kwargs.get("limits", ()), built.plant)}
+        line.say(f"map: starting the {args.executor} executor")
+        ex = stack.enter_context(open_executor(args))
+        line.say(f"map: checking the {x.points:,} × {y.points:,} grid")
         result = grid_map(
             built.plant, built.controller, x=x, y=y, t_final=t_final, metrics=metrics, track=s["track"],
             band=s["band"], executor=ex, block=args.block, out=args.out, progress=progress_of(args),
-            describe=describe, **kwargs,
+            describe=describe, on_start=line.close, **kwargs,
         )
     files = {}
     if args.out is not None:

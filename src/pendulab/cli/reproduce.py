@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from ..errors import ParameterError
-from .common import add_progress_arguments, progress_of
+from .common import add_progress_arguments, preparing, progress_of
 
 HELP = """examples:
   pendulab reproduce                       all four documents and the section beyond them
@@ -46,8 +46,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..progress import Bar
-    from ..reproduce import SOURCES, resolve_source
-    from ..reproduce.report import build_report
+
+    with preparing("reproduce", args) as line:  # the sources' computations import python-control
+        line.say("reproduce: loading the computations of the sources")
+        from ..reproduce import SOURCES, resolve_source
+        from ..reproduce.report import build_report
 
     only_beyond = args.source == "beyond"
     sources = None if args.source is None else ([] if only_beyond else [resolve_source(args.source)])

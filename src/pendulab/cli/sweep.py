@@ -12,13 +12,14 @@ from __future__ import annotations
 import argparse
 import math
 import re
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import PendulabError, did_you_mean
-from .common import add_progress_arguments, print_json, progress_of
+from .common import add_progress_arguments, preparing, print_json, progress_of
 
 HELP = """examples:
   pendulab sweep examples/thesis_sip_lqr.toml --samples 200 --vary Mp=±10% --vary Beq=±20%
@@ -126,44 +127,50 @@ def parse_vary(item: str, nominal: dict[str, float]) -> tuple[str, tuple[str, fl
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..scenario import build, load_scenario
-    from ..study import sweep
-    from ..study.store import check_target
+    with preparing("sweep", args) as line, ExitStack() as stack:  # until the sweep's own bar
+        from ..scenario import build, load_scenario
+        from ..study import sweep
+        from ..study.store import check_target
 
-    scn = load_scenario(Path(args.scenario))
-    if args.samples < 1:
-        raise PendulabError(f"--samples {args.samples}: must be an integer ≥ 1")
-    if args.seed is not None and not 0 <= args.seed < 2**63:
-        raise PendulabError(f"--seed {args.seed}: must be an integer in [0, 2**63) (as a scenario's seed)")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise PendulabError(f"--duration {args.duration!r}: must be a finite time > 0 s")
-    from ..scenario.build import check
+        line.say("sweep: reading the scenario")
+        scn = load_scenario(Path(args.scenario))
+        if args.samples < 1:
+            raise PendulabError(f"--samples {args.samples}: must be an integer ≥ 1")
+        if args.seed is not None and not 0 <= args.seed < 2**63:
+            raise PendulabError(f"--seed {args.seed}: must be an integer in [0, 2**63) (as a scenario's "
+                                "seed)")
+        if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+            raise PendulabError(f"--duration {args.duration!r}: must be a finite time > 0 s")
+        from ..scenario.build import check
 
-    nominal = check(scn).params.as_dict()  # the --vary specifications are checked before any design
-    varied = [parse_vary(v, nominal) for v in (args.vary or [])]
-    names = [v[0] for v in varied]
-    dup = {n for n in names if names.count(n) > 1}
-    if dup:
-        raise PendulabError(f"--vary: {', '.join(sorted(dup))} given more than once")
-    noisy = scn.nonideal is not None and bool(scn.nonideal.noise)
-    if not varied and not noisy:
-        raise PendulabError(
-            "sweep: nothing varies between runs; give --vary NAME=SPEC (see 'pendulab sweep --help')"
-        )
-    if args.out is not None:
-        check_target(args.out)
-    built = build(scn)
-    seed = args.seed if args.seed is not None else (scn.seed if scn.seed is not None else 0)
-    kwargs = dict(built.simulator_kwargs)
-    kwargs.pop("seed", None)
-    t_final = built.t_final if args.duration is None else float(args.duration)
-    describe = {"scenario": str(args.scenario), "title": scn.title,
-                "varied": {n: {"spec": spec, "distribution": list(d)} for n, d, spec in varied}}
-    with open_executor(args) as ex:
+        nominal = check(scn).params.as_dict()  # the --vary specifications are checked before any design
+        varied = [parse_vary(v, nominal) for v in (args.vary or [])]
+        names = [v[0] for v in varied]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise PendulabError(f"--vary: {', '.join(sorted(dup))} given more than once")
+        noisy = scn.nonideal is not None and bool(scn.nonideal.noise)
+        if not varied and not noisy:
+            raise PendulabError(
+                "sweep: nothing varies between runs; give --vary NAME=SPEC (see 'pendulab sweep --help')"
+            )
+        if args.out is not None:
+            check_target(args.out)
+        line.say("sweep: designing the controller")
+        built = build(scn)
+        seed = args.seed if args.seed is not None else (scn.seed if scn.seed is not None else 0)
+        kwargs = dict(built.simulator_kwargs)
+        kwargs.pop("seed", None)
+        t_final = built.t_final if args.duration is None else float(args.duration)
+        describe = {"scenario": str(args.scenario), "title": scn.title,
+                    "varied": {n: {"spec": spec, "distribution": list(d)} for n, d, spec in varied}}
+        line.say(f"sweep: starting the {args.executor} executor")
+        ex = stack.enter_context(open_executor(args))
+        line.say(f"sweep: drawing {args.samples:,} parameter sets")
         result = sweep(
             built.plant, built.controller, distributions={n: d for n, d, _ in varied}, n_runs=args.samples,
             t_final=t_final, seed=seed, executor=ex, block=args.block, out=args.out,
-            progress=progress_of(args), describe=describe, **kwargs,
+            progress=progress_of(args), describe=describe, on_start=line.close, **kwargs,
         )
     doc = _document(scn, built, result, varied, args, seed, t_final)
     if args.out is not None:

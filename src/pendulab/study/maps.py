@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -306,6 +307,7 @@ def grid_map(
     progress: bool | None = None,
     describe: dict[str, Any] | None = None,
     cancel: threading.Event | None = None,
+    on_start: Callable[[], None] | None = None,
     **kwargs: Any,
 ) -> MapResult:
     """Map ``metrics`` of the closed loop over the grid ``x`` × ``y`` (see the module docstring).
@@ -313,7 +315,9 @@ def grid_map(
     track : the state whose step response overshoot, peak and settling time measure (default the
         first coordinate's position, e.g. the cart's x_c).  band : the settling band (2 %).
     Other keyword arguments are those of :class:`~pendulab.sim.Simulator` (reference, limits,
-    nonideal, dt, x0 …); measurement noise is refused (a map is deterministic).
+    nonideal, dt, x0 …); measurement noise is refused (a map is deterministic).  ``on_start`` is
+    called when the grid is checked, as the runs start (a command's set-up line gives way to the
+    runs' bar).
     """
     for m in metrics:
         if m not in METRICS:
@@ -347,6 +351,8 @@ def grid_map(
     ex = executor or LocalExecutor()  # a LocalExecutor holds nothing between runs: nothing to close
     size = block or _block_size(setup, ex.workers)
     todo = plan(setup, size)
+    if on_start is not None:
+        on_start()
     results, layout = run_study(ex, run_map_block, setup, todo, sizes=[b.n for b in todo], label="map",
                                 progress=progress, cancel=cancel)
     layout["block"] = size

@@ -14,7 +14,7 @@ from __future__ import annotations
 import inspect
 import math
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -79,13 +79,16 @@ def sweep(
     progress: bool | None = None,
     describe: Mapping[str, Any] | None = None,
     cancel: threading.Event | None = None,
+    on_start: Callable[[], None] | None = None,
     **kwargs: Any,
 ) -> Any:
     """Run ``n_runs`` copies of the closed loop with parameters drawn from ``distributions``
     (as :func:`~pendulab.sim.batch.monte_carlo`) on ``executor`` (default: this process's threads),
     ``block`` runs per task (default: :func:`block_size`).  Returns the BatchResult; with ``out``,
     also writes one row per run (run index, drawn parameters, status, end time, events, final and
-    peak |state|) and ``describe`` (what the study was) to that Parquet file, atomically."""
+    peak |state|) and ``describe`` (what the study was) to that Parquet file, atomically.
+    ``on_start`` is called when the parameters are drawn and checked, as the runs start (a
+    command's set-up line gives way to the runs' bar)."""
     from ..sim.batch import BatchResult
 
     if not isinstance(n_runs, int) or isinstance(n_runs, bool) or n_runs < 1:
@@ -100,6 +103,8 @@ def sweep(
         size = n_runs  # one stream of noise per run needs the engine's first_run: one block
     setup = Setup(plant, controller, float(t_final), int(seed), dict(kwargs))
     todo = blocks(n_runs, size, drawn)
+    if on_start is not None:
+        on_start()
     results, layout = run_study(ex, run_block, setup, todo, sizes=[b.n for b in todo], label="sweep",
                                 progress=progress, cancel=cancel)
     layout["block"] = size
