@@ -6,7 +6,7 @@ is the thesis's inverted pendulum (ip02-sip, LQR of eq. 11.39 at T = dt = 1 ms, 
 supervisor on), opened through one :class:`~pendulab.lab.SessionManager` — as the browser lab's
 server does — and recorded into one shared RunStore file, with one frame subscriber; one consumer
 thread in the server drains every subscription at 60 Hz, as a websocket server would.  A poke
-every second keeps the pendulum moving.
+every simulated second (each session's own clock) keeps the pendulum moving.
 
 ``--workers W …``: the manager's worker processes (0: every session in the server process; 2: one
 worker per core on a 2-core machine, the default of SessionManager).  ``--processes P`` is the
@@ -30,7 +30,8 @@ from N served sessions — the session thread's whole loop, the recorder's commi
 the server's cost per frame received.
 
 ``--soak MINUTES``: ``--sessions`` (default 20) for that long with a poke every second and a gain
-change every 5 s per session; memory (server + workers) sampled every 10 s; reports the growth
+change every 5 s per session, both in the session's simulated time (a slow machine runs the same
+experiment, only less of it); memory (server + workers) sampled every 10 s; reports the growth
 after the first minute (target ≤ 10 %), overruns, and checks that every run is complete in the
 store (rows = steps simulated + 1, ended); sessions that tripped on the way are listed with why.
 
@@ -125,6 +126,63 @@ def _on_running(sessions: list[Any], fn: Any) -> None:
                 pass
 
 
+class _Schedule:
+    """Pokes and gain changes in each session's simulated time: a poke on the pendulum every
+    ``poke_every`` simulated s, and (``gain_every``) the gains switched between the thesis's LQR
+    and a softer one — the same experiment for every session on any machine (a slow machine
+    advances the sessions more slowly; on the wall clock it would poke them more often per
+    simulated second and knock more of them over).  Read from each session's last frame (no
+    round trip), polled every ``poll`` s of wall time: an action lands at the next controller
+    sample after the poll that sees its instant passed (at 1x, within ``poll`` s of simulated time
+    of it).  Sessions no longer running are left alone."""
+
+    def __init__(self, sessions: list[Any], poke_every: float = 1.0, gain_every: float | None = None) -> None:
+        self.sessions = sessions
+        self.poke_every, self.gain_every = poke_every, gain_every
+        n = len(sessions)
+        self.next_poke = [poke_every] * n
+        self.next_gain = [gain_every or float("inf")] * n
+        self.flips = [False] * n
+        self.pokes = [0] * n
+        self.gain_changes = [0] * n
+        self.sim_t = [0.0] * n  # each session's simulated time at its last action
+
+    def due(self) -> None:
+        """Apply what is due in each running session's simulated time (at most one of each kind
+        per poll: a session that skipped instants — a backlog dropped — is not poked in a burst)."""
+        from pendulab.errors import LabError
+
+        for i, s in enumerate(self.sessions):
+            f = s.last_frame
+            if f is None or f.state != "running":
+                continue
+            try:
+                if f.t >= self.next_poke[i]:
+                    s.poke("alpha", 0.2)
+                    self.pokes[i] += 1
+                    self.next_poke[i] = (f.t // self.poke_every + 1) * self.poke_every
+                    self.sim_t[i] = f.t
+                if self.gain_every is not None and f.t >= self.next_gain[i]:
+                    K = np.array(K_SOFT if not self.flips[i] else K_THESIS)
+                    s.set_gains(K=K, N=K[:, [0]])
+                    self.flips[i] = not self.flips[i]
+                    self.gain_changes[i] += 1
+                    self.next_gain[i] = (f.t // self.gain_every + 1) * self.gain_every
+                    self.sim_t[i] = f.t
+            except LabError:  # it stopped in between
+                pass
+
+    def summary(self) -> dict[str, Any]:
+        """Actions applied, and per simulated second (the same on any machine, up to the poll)."""
+        per_s = [p / t for p, t in zip(self.pokes, self.sim_t) if t > 0]
+        return {
+            "pokes": sum(self.pokes),
+            "gain_changes": sum(self.gain_changes),
+            "pokes_per_simulated_s_min": min(per_s, default=float("nan")),
+            "pokes_per_simulated_s_max": max(per_s, default=float("nan")),
+        }
+
+
 class _Consumer:
     """One thread draining every subscription at 60 Hz (a websocket server's sender)."""
 
@@ -196,14 +254,12 @@ def _run_group(n: int, seconds: float, workers: int, store_path: str) -> dict[st
     d0 = [sub.dropped for sub in subs]
     o0 = [s.overruns for s in sessions]
     max_lag = 0.0
-    next_poke = w0 + 1.0
+    pokes = _Schedule(sessions)
     load = os.getloadavg()[0]
     while time.monotonic() < w0 + seconds:
-        time.sleep(0.05)
+        time.sleep(0.02)
         max_lag = max(max_lag, srv.lag())
-        if time.monotonic() >= next_poke:
-            _on_running(sessions, lambda s: s.poke("alpha", 0.2))
-            next_poke += 1.0
+        pokes.due()
     w1, c1 = time.monotonic(), srv.cpu()
     t1 = [s.t for s in sessions]
     states = [s.state for s in sessions]
@@ -375,24 +431,20 @@ def soak(n: int, minutes: float, workers: int, store_path: str) -> dict[str, Any
     w0 = time.monotonic()
     end = w0 + 60.0 * minutes
     mem: list[tuple[float, float]] = []
-    next_mem, next_poke, next_gain, flip = w0, w0 + 1.0, w0 + 5.0, False
+    next_mem = w0
+    actions = _Schedule(sessions, poke_every=1.0, gain_every=5.0)
     max_lag = 0.0
+    loads = []
     while (now := time.monotonic()) < end:
-        time.sleep(0.05)
+        time.sleep(0.02)
         max_lag = max(max_lag, srv.lag())
+        actions.due()
         if now >= next_mem:
             mem.append((now - w0, srv.rss()))
+            loads.append(os.getloadavg()[0])
             next_mem += 10.0
             print(f"  t = {now - w0:5.0f} s  RSS {mem[-1][1]:6.1f} MB  max lag {max_lag:.3f} s  "
-                  f"overruns {sum(s.overruns for s in sessions)}  load {os.getloadavg()[0]:.1f}", flush=True)
-        if now >= next_poke:
-            _on_running(sessions, lambda s: s.poke("alpha", 0.2))
-            next_poke += 1.0
-        if now >= next_gain:
-            K = np.array(K_SOFT if flip else K_THESIS)
-            _on_running(sessions, lambda s, K=K: s.set_gains(K=K, N=K[:, [0]]))
-            flip = not flip
-            next_gain += 5.0
+                  f"overruns {sum(s.overruns for s in sessions)}  load {loads[-1]:.1f}", flush=True)
     mem.append((time.monotonic() - w0, srv.rss()))
     running = sum(s.state == "running" for s in sessions)
     overruns = sum(s.overruns for s in sessions)
@@ -420,6 +472,9 @@ def soak(n: int, minutes: float, workers: int, store_path: str) -> dict[str, Any
         "rate_min_at_end": min(rates, default=float("nan")),
         "max_recording_lag_s": max_lag,
         "running_at_end": running,
+        **actions.summary(),
+        "load_average_min": min(loads, default=float("nan")),
+        "load_average_max": max(loads, default=float("nan")),
         "ended_early": ended_early,
         "incomplete_runs": incomplete,
     }

@@ -236,6 +236,8 @@ class LabSession(SessionActions):
         self._cpu = 0.0  # CPU time (s) of this session's chunks and frames
         self._frame_seq = 0
         self.overruns = 0
+        #: frame instants skipped because the pacer served the session late (after a stall)
+        self.late_frames = 0
         self.recording_stalls = 0
         self.errors: list[str] = []
         self._window: collections.deque[tuple[float, int, float]] = collections.deque()
@@ -493,20 +495,46 @@ class LabSession(SessionActions):
                 self._state = "stopped"
                 self._cv.notify_all()
             running = self._state == "running"
-            self._publish(final=not running)
+            if not running or self._news():
+                self._publish(final=not running)
             c1 = time.thread_time()  # one clock read per frame: it is a system call
             self._cpu += c1 - c0
             if not running:
                 return None, c1
-            # frames keep their 1/frame_rate schedule: a late tick is made up by the next ones
-            # (the frame count stays at frame_rate per second) unless more than max_lag behind
+            # frames keep their 1/frame_rate grid; a frame instant already past (the pacer was
+            # late: a stall, a long round) is skipped, not made up — the tick just served
+            # advanced the run to the wall clock, so a make-up tick right after it would publish
+            # the same sample again (or one a step later)
             period = 1.0 / self.frame_rate
             self._next_tick += period
             now = time.monotonic()
-            if self._next_tick < now - self.max_lag:
+            if self._next_tick <= now:
                 assert self._pacer is not None
-                self._next_tick = self._pacer.grid(now, period)
+                self._next_tick = self._pacer.grid(now + 1e-6, period)
+                self.late_frames += 1
             return self._next_tick, c1
+
+    def _news(self) -> bool:
+        """Whether the frame due now has anything a published one has not shown: a sample not yet
+        published, an event, another state, an action applied, another recording status — or a
+        second without a frame (the rate and CPU figures stay current).  A frame with nothing new
+        is not published: wasted work for every subscriber, and bandwidth to every tab."""
+        last = self.last_frame
+        if last is None:
+            return True
+        run = self._run
+        w = run.writer
+        rec = w.state if isinstance(w, Recording) else None
+        return (
+            self._sample_step() != last.step
+            or bool(run.new_events)
+            or self._state != last.state
+            or len(run.applied) != last.actions
+            or run.law.enabled != last.controller_enabled
+            or run.mode != last.supervisor_mode
+            or (rec is not None and rec != last.recording)
+            or time.monotonic() - last.wall >= 1.0
+        )
 
     def _take_queue(self) -> None:
         run = self._run
@@ -562,6 +590,13 @@ class LabSession(SessionActions):
         (w0, k0, c0), (w1, k1, c1) = win[0], win[-1]
         return (k1 - k0) * self._run.dt / (w1 - w0), (c1 - c0) / (w1 - w0)
 
+    def _sample_step(self) -> int:
+        """The step of the sample a frame shows now: the latest recorded row's (the run's step
+        before its first row)."""
+        run = self._run
+        row = run.last_row
+        return run.k if row is None else int(round(float(row[0]) / run.dt))
+
     def _frame(self) -> Frame:
         run = self._run
         row = run.last_row
@@ -574,7 +609,7 @@ class LabSession(SessionActions):
         else:
             cols = lay.slices
             t = float(row[0])
-            step = int(round(t / run.dt))
+            step = self._sample_step()
             x = tuple(row[cols["x"]].tolist())
             uc = tuple(row[cols["u_cmd"]].tolist())
             ua = tuple(row[cols["u"]].tolist())
@@ -685,6 +720,7 @@ class LabSession(SessionActions):
                 "rate_requested": self.rate,
                 "cpu": cpu,
                 "overruns": float(self.overruns),
+                "late_frames": float(self.late_frames),
                 "step": float(self._run.k),
                 "t": self._run.t,
                 "recording_lag": float(self._recording_status()["recording_lag"]),
