@@ -230,7 +230,7 @@ def test_runs_page_compare_overlay_export_mat_parquet_delete(page: Any, server: 
 
 
 def test_a_full_lab_says_so(browser: Any, tmp_path: Any) -> None:
-    from .conftest import start_server, stop_server
+    from .conftest import ARTIFACTS, start_server, stop_server
 
     srv = start_server(tmp_path, "--max-sessions", "1", warm="ip02-sip")
     try:
@@ -240,7 +240,17 @@ def test_a_full_lab_says_so(browser: Any, tmp_path: Any) -> None:
         b = browser.new_context().new_page()
         b.goto(f"{srv.url}/lab?scenario=thesis_sip_lqr")
         b.wait_for_selector("text=the lab is full: 1 of 1 sessions are open", timeout=60000)
+        full = b.get_by_test_id("lab-full")
+        assert "--max-sessions" in full.inner_text()  # who can change it, and how
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        b.screenshot(path=str(ARTIFACTS / "lab-full.png"), full_page=True)
+        b.get_by_role("button", name="Try again").click()  # still full: refused again, said again
+        b.wait_for_selector("text=the lab is full: 1 of 1 sessions are open", timeout=60000)
+        # the first tab goes away: its session ends (after NiceGUI's reconnect grace) and the
+        # waiting tab gets one by itself (it retries every RETRY_S s)
         a.context.close()
+        wait_frames(b, 1, timeout=90.0)
+        assert b.get_by_test_id("lab-full").count() == 0
         b.context.close()
     finally:
         stop_server(srv)

@@ -33,6 +33,8 @@ from pendulab.web.sessions import LabFull
 from pendulab.web.theme import card_title, page_frame, shortcuts_dialog
 
 RATES = (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
+#: a tab refused a session (the lab is full) asks again after this many seconds
+RETRY_S = 10.0
 #: a drag of the pendulum becomes a velocity kick of (angle pulled) / FLICK_S, at most MAX_KICK
 FLICK_S, MAX_KICK = 0.3, 4.0
 
@@ -64,6 +66,7 @@ class LabPage:
         self.ref_slider: Any = None
         self.busy = False
         self.design_query: dict[str, str] = {}
+        self._retry_timer: Any = None
 
     # -- layout ---------------------------------------------------------------------------------
     def build(self, scenario: str) -> None:
@@ -158,6 +161,38 @@ class LabPage:
         with self.notice, ui.card().classes("pl-card pl-banner w-full").style("border-color:#c0392b"):
             ui.label(message).classes("text-red-800")
 
+    def _show_full(self, message: str, scn: Any, name: str) -> None:
+        """The lab refused a session (its cap, or the machine is behind): why, what happens next,
+        and a retry — by the button, and by itself every :data:`RETRY_S` s while the tab is open."""
+        m = self.app.manager
+        idle = f"{m.idle_timeout / 60:g} min" if m.idle_timeout else "a while"
+        self.notice.clear()
+        with self.notice, ui.card().classes("pl-card pl-banner w-full").style("border-color:#e67e22").props(
+            'role="alert" data-testid="lab-full"'
+        ):
+            ui.label("No session for this tab yet").classes("text-base font-semibold")
+            ui.label(message[:1].upper() + message[1:] + ".").classes("text-orange-900")
+            ui.label(
+                f"A session is freed when its tab is closed or after {idle} without use. This page "
+                f"tries again every {RETRY_S:g} s. The instructor sets the number of sessions with "
+                f"pendulab lab --max-sessions N (now {m.max_sessions})."
+            ).classes("pl-muted")
+            # the retry runs as a task of its own: it clears this banner, and with it the timer
+            # and the button — whose own task would be cancelled with them
+            def retry() -> None:
+                background_tasks.create(self._retry(scn, name), name=f"lab retry {self.key}")
+
+            ui.button("Try again", icon="refresh", on_click=retry).props("outline dense")
+            self._retry_timer = ui.timer(RETRY_S, retry, once=True)
+
+    async def _retry(self, scn: Any, name: str) -> None:
+        timer = self._retry_timer
+        if timer is not None:
+            timer.cancel()
+            self._retry_timer = None
+        if self.session is None or self.session.state == "closed":
+            await self._start(scn, name)
+
     async def _start(self, scn: Any, name: str) -> None:
         loop = asyncio.get_running_loop()
         plant = scn.plant.name
@@ -192,7 +227,7 @@ class LabPage:
                 None, lambda: self.app.manager.open(self.key, setup.scenario, name=name)
             )
         except LabFull as exc:
-            self._show_problem(str(exc))
+            self._show_full(str(exc), scn, name)
             return
         except PendulabError as exc:
             self._show_problem(f"the scenario cannot run in the lab: {exc}")
@@ -930,19 +965,37 @@ class LabPage:
         s = self.session
         loop = asyncio.get_running_loop()
         sub = s.subscribe(maxsize=4, loop=loop)
+        # the plant the geometry is drawn from; it changes only with an action (a parameter) or
+        # a new run, and is then fetched off the event loop (a worker's session: a round trip) —
+        # meanwhile the frames go out at once, drawn with the plant at hand
+        plant = [s.run.plant]
+        seen = [(None, 0)]
+
+        async def refresh(key: tuple[Any, int]) -> None:
+            try:
+                view = await loop.run_in_executor(None, lambda: s.run)
+            except PendulabError:  # the session ended meanwhile: its last frame says why
+                return
+            if seen[0] == key:
+                plant[0] = view.plant
+
         try:
             first = s.snapshot()
+            seen[0] = (first.run_id, first.actions)
             if self.view is not None:
-                self.view.run_method("frame", view_mod.frame_payload(first, s.run.plant, 0))
+                self.view.run_method("frame", view_mod.frame_payload(first, plant[0], first.actions))
             self._status(first, force=True)
             last_linear = 0.0
             async for frame in sub:
                 if self.client.id not in self.client.instances:
                     break
-                run = s.run
-                payload = view_mod.frame_payload(frame, run.plant, len(run.applied))
+                payload = view_mod.frame_payload(frame, plant[0], frame.actions)
                 if self.view is not None:
                     self.view.run_method("frame", payload)
+                key = (frame.run_id, frame.actions)
+                if key != seen[0] and frame.state != "closed":
+                    seen[0] = key
+                    background_tasks.create(refresh(key), name=f"lab plant {self.key}")
                 self.history.append((frame.t, frame.x, frame.r))
                 self._status(frame)
                 now = time.monotonic()
