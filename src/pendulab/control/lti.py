@@ -9,6 +9,8 @@ discretized at ``sample_time``; a discrete ``sys`` (``sys.dt > 0``) runs as give
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 from numpy.typing import ArrayLike
@@ -97,6 +99,21 @@ class LTICompensator(ControlLaw):
         else:
             self._native_discrete = False
         self.sys = ss
+
+    # python-control's StateSpace holds lambdas (its update and output functions) and does not
+    # pickle: the law travels by its matrices, so that it can run in a lab worker process or a
+    # process pool
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        ss = state.pop("sys")
+        state["_sys_abcd_dt"] = (*(np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D)), ss.dt)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state = dict(state)
+        abcd_dt: tuple[Any, ...] = state.pop("_sys_abcd_dt")
+        self.__dict__.update(state)
+        self.sys = control.ss(*abcd_dt)
 
     def continuous(self, sig: PlantSignature) -> tuple[Array, Array, Array, Array, Array, int]:
         c = measure_row(sig, self.measure)
