@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shutil
 import socket
@@ -115,9 +116,6 @@ def start_server(
     return proc, f"http://127.0.0.1:{port}", log
 
 
-
-
-
 def open_tabs(browser: Any, url: str, n: int) -> list[Any]:
     pages = []
     for _ in range(n):
@@ -145,8 +143,10 @@ def measure_row(
     browser_pids = [q for q in _children(os.getpid()) if q not in server_pids]  # driver, browser, renderers
     c0, b0, w0 = _cpu_seconds(server_pids), _cpu_seconds(browser_pids), time.monotonic()
     rss0 = _rss_mb(server_pid)
+    load0 = os.getloadavg()[0]
     time.sleep(seconds)
     c1, b1, w1 = _cpu_seconds(server_pids), _cpu_seconds(browser_pids), time.monotonic()
+    load1 = os.getloadavg()[0]
     last = []
     for pg in pages:  # a tab that reloaded needs its view again first
         pg.wait_for_function("window.pendulabLab && window.pendulabLab.last", timeout=60000)
@@ -165,6 +165,7 @@ def measure_row(
     wall = w1 - w0
     return {
         "clients": len(pages),
+        "load_average": round(0.5 * (load0 + load1), 2),
         "fps_min": round(min(fps), 1),
         "fps_mean": round(statistics.fmean(fps), 1),
         "published_fps_mean": round(statistics.fmean(pub), 1),
@@ -250,6 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     from playwright.sync_api import Error as PlaywrightError
     from playwright.sync_api import sync_playwright
 
+    load_start = os.getloadavg()[0]
+    print(f"{os.cpu_count()} CPUs; load average {load_start:.2f}", flush=True)
     tmp = Path(tempfile.mkdtemp(prefix="pendulab-bench-"))
     from pendulab.web.scenarios import Catalog
 
@@ -257,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     proc, url, log = start_server(tmp, max_sessions=max(args.clients + [args.latency_clients]) + 5)
     rows: list[dict[str, Any]] = []
     latencies: list[float] = []
+    lat_load = float("nan")
     first: dict[str, float] = {}
     try:
         with sync_playwright() as p:
@@ -270,8 +274,8 @@ def main(argv: list[str] | None = None) -> int:
             print("first frame after opening a plant's lab page (s): "
                   + ", ".join(f"{k} {v:.2f}" for k, v in first.items()), flush=True)
             print(
-                f"{'clients':>7} {'fps min':>8} {'fps mean':>9} {'published':>9} {'server CPU':>10} "
-                f"{'browser CPU':>11} {'max gap':>8} {'RT min':>7} {'RSS MB':>7}"
+                f"{'clients':>7} {'load':>5} {'fps min':>8} {'fps mean':>9} {'published':>9} "
+                f"{'server CPU':>10} {'browser CPU':>11} {'max gap':>8} {'RT min':>7} {'RSS MB':>7}"
             )
             for n in args.clients:
                 try:
@@ -287,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 rows.append(row)
                 print(
-                    f"{n:>7} {row['fps_min']:>8.1f} {row['fps_mean']:>9.1f} "
+                    f"{n:>7} {row['load_average']:>5.1f} {row['fps_min']:>8.1f} {row['fps_mean']:>9.1f} "
                     f"{row['published_fps_mean']:>9.1f} {row['server_cpu']:>10.2f} "
                     f"{row['browser_cpu']:>11.2f} {row['max_frame_gap_ms']:>6.0f}ms "
                     f"{row['realtime_min']:>7.3f} {row['server_rss_mb']:>7.0f}",
@@ -295,16 +299,20 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 close_tabs(pages)
             pages = open_tabs(browser, url, args.latency_clients)
+            lat_load0 = os.getloadavg()[0]
             latencies = measure_latency(pages[0], args.changes)
+            lat_load = 0.5 * (lat_load0 + os.getloadavg()[0])
             close_tabs(pages)
             browser.close()
     finally:
         proc.terminate()
         proc.wait(10)
     med, p95 = statistics.median(latencies), percentile(latencies, 0.95)
+    lost = sum(not math.isfinite(v) for v in latencies)
     print(
-        f"gain change → effect in the frames, {args.latency_clients} tabs running, {len(latencies)} changes: "
-        f"median {med:.1f} ms, p95 {p95:.1f} ms (max {max(latencies):.1f} ms)"
+        f"gain change → effect in the frames, {args.latency_clients} tabs running, {len(latencies)} changes "
+        f"(load {lat_load:.1f}): median {med:.1f} ms, p95 {p95:.1f} ms (max {max(latencies):.1f} ms)"
+        + (f"; {lost} never took effect within a minute" if lost else "")
     )
     print(
         "baseline: 'published' is what the sessions sent in the same seconds (60 frames/s each); "
@@ -312,11 +320,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     if "Traceback" in log.read_text():
         print("warning: the server logged a traceback:\n" + log.read_text()[-2000:])
+    def ms(v: float) -> float | None:  # JSON has no infinity: a change that never took effect is null
+        return round(v, 1) if math.isfinite(v) else None
+
     out = {
+        "load_average_start": round(load_start, 2),
         "rows": rows,
-        "latency_median_ms": round(med, 1),
-        "latency_p95_ms": round(p95, 1),
-        "latency_max_ms": round(max(latencies), 1),
+        "latency_median_ms": ms(med),
+        "latency_p95_ms": ms(p95),
+        "latency_max_ms": ms(max(latencies)),
+        "latency_never_applied": lost,
+        "latency_load_average": round(lat_load, 2),
         "latency_clients": args.latency_clients,
         "seconds": args.seconds,
         "scenario": SCENARIO,
