@@ -101,7 +101,7 @@ def test_catch_up_after_a_stall_publishes_every_sample_once(paced):
     assert steps == sorted(steps)
     # the missed frame instants were skipped, not made up: one tick served the whole stall ...
     assert ticks == 1
-    assert s.late_frames >= 1
+    assert s.late_frames >= 17  # the instants of the stall, counted
     # ... and the run is on the wall clock again (the stall is less than max_lag: no overrun)
     assert s.overruns == 0
     assert abs((s.step_index - k_before) - (0.3 + 0.5) * 1000) <= 17

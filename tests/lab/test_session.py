@@ -69,8 +69,12 @@ def test_pacing_at_1x_is_real_time(store):
         f"{f1.overruns - f0.overruns} overruns, CPU {100 * cpu:.1f} % of a core"
     )
     assert rate == pytest.approx(1.0, abs=0.02)
-    if f1.overruns == f0.overruns:  # no backlog dropped: a frame for every 1/60 s
-        assert fps == pytest.approx(60, rel=0.15)
+    if f1.overruns == f0.overruns:
+        # no backlog dropped: a frame for every 1/60 s, or that instant counted as skipped (the
+        # pacer came late: a loaded machine gives fewer frames, never the same sample twice)
+        instants = (len(frames) - 1 + st["late_frames"]) / (frames[-1].wall - frames[0].wall)
+        assert instants == pytest.approx(60, rel=0.15)
+        assert len({f.step for f in frames}) == len(frames)
     assert frames[-1].overruns <= s.overruns and cpu < 1.0
 
 
@@ -334,7 +338,14 @@ def test_slow_subscribers_drop_frames_without_stalling(store):
     assert slow_sub.dropped > 20 and len(seen) < 10
     assert bad_sub.errors > 20 and "subscriber bug" in bad_sub.last_error
     assert fast.dropped == 0 and len(frames) == fast.delivered
-    assert len(half.drain()) == pytest.approx(len(frames) / 2, rel=0.2)
+    halves = [f for f in half.drain() if f.state == "running"]
+    # the 30-Hz subscription keeps the session's frames at least 1/30 s apart (less half a
+    # 60-Hz period of jitter): half of them when they come every 1/60 s
+    seqs = {f.seq for f in frames}
+    assert halves and all(f.seq in seqs for f in halves)
+    assert all(b.wall - a.wall >= 1 / 30 - 0.5 / 60 for a, b in zip(halves, halves[1:]))
+    if s.late_frames == 0:
+        assert len(halves) == pytest.approx(len(running) / 2, rel=0.2)
     assert [f.seq for f in frames] == sorted(f.seq for f in frames)
 
 

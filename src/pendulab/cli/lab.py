@@ -51,8 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-sessions",
         type=int,
-        default=20,
-        help="sessions (browser tabs) running at once; more get a 'lab is full' page (default 20)",
+        default=None,
+        help="sessions (browser tabs) running at once; more get a 'lab is full' page "
+        "(default: 10 per core, 20 on 2 cores; see docs/lab.md)",
     )
     p.add_argument(
         "--idle-timeout",
@@ -77,7 +78,7 @@ def serve_options(args: argparse.Namespace) -> dict[str, Any]:
 
     if not 0 <= args.port <= 65535:
         raise LabError(f"--port {args.port} must be in 0..65535")
-    if args.max_sessions < 1:
+    if args.max_sessions is not None and args.max_sessions < 1:
         raise LabError(f"--max-sessions {args.max_sessions} must be >= 1")
     if not args.idle_timeout > 0:
         raise LabError(f"--idle-timeout {args.idle_timeout} s must be > 0")

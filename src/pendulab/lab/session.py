@@ -236,7 +236,8 @@ class LabSession(SessionActions):
         self._cpu = 0.0  # CPU time (s) of this session's chunks and frames
         self._frame_seq = 0
         self.overruns = 0
-        #: frame instants skipped because the pacer served the session late (after a stall)
+        #: frame instants skipped because the pacer served the session late (a stall, a long
+        #: round): published frames + late_frames = frame_rate per second of running
         self.late_frames = 0
         self.recording_stalls = 0
         self.errors: list[str] = []
@@ -510,8 +511,9 @@ class LabSession(SessionActions):
             now = time.monotonic()
             if self._next_tick <= now:
                 assert self._pacer is not None
-                self._next_tick = self._pacer.grid(now + 1e-6, period)
-                self.late_frames += 1
+                nxt = self._pacer.grid(now + 1e-6, period)
+                self.late_frames += round((nxt - self._next_tick) / period)
+                self._next_tick = nxt
             return self._next_tick, c1
 
     def _news(self) -> bool:

@@ -70,7 +70,7 @@ def serve(
     open_browser: bool = False,
     store_path: str | Path | None = None,
     examples: str | Path | None = None,
-    max_sessions: int = 20,
+    max_sessions: int | None = None,
     idle_timeout: float = 900.0,
     warm: str = "all",
     on_ready: Callable[[LabApp], None] | None = None,

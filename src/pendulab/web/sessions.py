@@ -17,9 +17,20 @@ from typing import Any
 
 from pendulab.errors import LabError
 from pendulab.lab import LabFullError, SessionManager
+from pendulab.lab.manager import cores, default_capacity
 
 #: the page's name for a refused session (the lab's error)
 LabFull = LabFullError
+
+#: browser tabs per core a lab server admits by default: below the lab's measured capacity of
+#: bare sessions (:data:`pendulab.lab.manager.SESSIONS_PER_CORE`, 25) because each tab also costs
+#: the web server its frames (about 0.015 core a tab, benchmarks/browser_lab.py; docs/lab.md)
+TABS_PER_CORE = 10
+
+
+def default_tabs() -> int:
+    """The default cap of a lab server: :data:`TABS_PER_CORE` × the cores, at most the lab's own."""
+    return min(TABS_PER_CORE * cores(), default_capacity())
 
 
 @dataclass
@@ -34,7 +45,8 @@ class TabSessions:
 
     def __init__(self, store: Any, *, max_sessions: int | None = None, idle_timeout: float = 900.0) -> None:
         self.store = store
-        self.manager = SessionManager(store, max_sessions=max_sessions, idle_timeout=idle_timeout)
+        cap = default_tabs() if max_sessions is None else max_sessions
+        self.manager = SessionManager(store, max_sessions=cap, idle_timeout=idle_timeout)
         self._slots: dict[str, Slot] = {}
         self._lock = threading.Lock()
 
@@ -125,4 +137,4 @@ class TabSessions:
         self.manager.shutdown()
 
 
-__all__ = ["LabFull", "Slot", "TabSessions"]
+__all__ = ["TABS_PER_CORE", "LabFull", "Slot", "TabSessions", "default_tabs"]
