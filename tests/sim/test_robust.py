@@ -217,8 +217,17 @@ sys.exit(main(["simulate", sys.argv[1]]))
 
 
 def _interrupt(args: list[str], until: str) -> tuple[int, str, str]:
-    """Start a child, wait for a line starting with ``until`` on its stdout, send SIGINT."""
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    """Start a child, wait for a line starting with ``until`` on its stdout, send SIGINT.
+
+    The child gets SIGINT's default disposition, as a terminal's foreground command has it: a
+    command started in the background by a shell without job control (``cmd &`` in a script, as a
+    CI runner may start the suite) inherits SIGINT ignored, and Python then installs no
+    KeyboardInterrupt at all — the Ctrl-C under test would never be raised.
+    """
+    proc = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
     try:
         assert proc.stdout is not None
         seen = []
