@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -275,6 +275,17 @@ def _times(value: Any, k: float) -> Any:
     return float(value) * k if np.ndim(value) == 0 else np.asarray(value, dtype=float) * k
 
 
+#: specification row name prefix → (which result it reads: step metrics or margins, the value)
+_RECHECKS: tuple[tuple[str, str, Callable[[Any], Any]], ...] = (
+    ("percent overshoot", "metrics", lambda m: m.overshoot_pct),
+    ("peak time", "metrics", lambda m: m.peak_time),
+    ("settling time", "metrics", lambda m: m.settling_time),
+    ("steady-state error", "metrics", lambda m: abs(float(m.steady_state_error))),
+    ("gain crossover", "margins", lambda m: m.gain_crossover),
+    ("phase margin", "margins", lambda m: m.phase_margin_deg if m.gain_crossover else None),
+)
+
+
 def _recheck(c: Any, metrics: Any, margins: Any, poles: np.ndarray, discrete: bool) -> Any:
     """A specification row re-evaluated on the closed loop at the new gain (None if it cannot be)."""
     import dataclasses
@@ -283,31 +294,13 @@ def _recheck(c: Any, metrics: Any, margins: Any, poles: np.ndarray, discrete: bo
 
     if c.name in (STABILITY_CONTINUOUS, STABILITY_DISCRETE):
         return stability_check(poles, discrete=discrete)
-    achieved: float | None
-    if c.name.startswith("percent overshoot"):
-        if metrics is None:
-            return None
-        achieved = metrics.overshoot_pct
-    elif c.name.startswith("peak time"):
-        if metrics is None:
-            return None
-        achieved = metrics.peak_time
-    elif c.name.startswith("settling time"):
-        if metrics is None:
-            return None
-        achieved = metrics.settling_time
-    elif c.name.startswith("steady-state error"):
-        if metrics is None:
-            return None
-        achieved = abs(float(metrics.steady_state_error))
-    elif c.name.startswith("gain crossover"):
-        if margins is None:
-            return None
-        achieved = margins.gain_crossover
-    elif c.name.startswith("phase margin"):
-        if margins is None:
-            return None
-        achieved = margins.phase_margin_deg if margins.gain_crossover else None
+    for prefix, source, read in _RECHECKS:
+        if c.name.startswith(prefix):
+            of = metrics if source == "metrics" else margins
+            if of is None:
+                return None
+            achieved = read(of)
+            break
     else:
         return None
     return dataclasses.replace(c, achieved=None if achieved is None else float(achieved))

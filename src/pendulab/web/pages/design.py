@@ -790,13 +790,7 @@ class DesignPage:
                     "Gains (pendulab's sign)"
                     + ("" if self.k == 1.0 else f" at k = {self.k:.4g} × the design")
                 )
-                rows = [
-                    {"name": k, "value": fmt_value(q.value), "unit": q.unit, "equation": q.equation}
-                    for k, q in d.gains.items()
-                ]
-                ui.table(columns=_cols("name", "value", "unit", "equation"), rows=rows).props(
-                    'flat dense wrap-cells data-testid="gains"'
-                ).classes("w-full")
+                _quantity_table(d.gains, 'flat dense wrap-cells data-testid="gains"')
             with ui.card().classes(f"pl-card gap-1 {self.table_cls}"):
                 card_title("Specification checks")
                 rows = [
@@ -852,13 +846,7 @@ class DesignPage:
                 ui.echart(pole_options(d, values)).classes("w-full h-[320px]")
         with self.inter, ui.card().classes("pl-card w-full gap-1"):
             card_title("Every intermediate value of the derivation")
-            rows = [
-                {"name": k, "value": fmt_value(q.value), "unit": q.unit, "equation": q.equation}
-                for k, q in d.intermediate.items()
-            ]
-            ui.table(columns=_cols("name", "value", "unit", "equation"), rows=rows).props(
-                "flat dense wrap-cells"
-            ).classes("w-full")
+            _quantity_table(d.intermediate, "flat dense wrap-cells")
         with self.inter:
             for note in d.notes:
                 ui.label(note).classes("pl-muted")
@@ -980,6 +968,15 @@ def _request(args: Any) -> int:
     """The request number a view event carries (0 if none or not a small integer)."""
     v = args.get("seq") if isinstance(args, dict) else None
     return v if isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31 else 0
+
+
+def _quantity_table(quantities: Mapping[str, Any], props: str) -> None:
+    """A table of named quantities (gains, intermediate values): value, unit and equation."""
+    rows = [
+        {"name": k, "value": fmt_value(q.value), "unit": q.unit, "equation": q.equation}
+        for k, q in quantities.items()
+    ]
+    ui.table(columns=_cols("name", "value", "unit", "equation"), rows=rows).props(props).classes("w-full")
 
 
 def _cols(*names: str) -> list[dict[str, Any]]:
