@@ -283,3 +283,96 @@ def test_run_in_the_lab_shows_the_pages_gains_on_the_matching_experiment(page: A
         got = float(p.get_by_label(name, exact=True).input_value())
         assert got == pytest.approx(shown[name], rel=1e-5), name
     page.shot("lab-from-design-pv")
+
+
+def _chart_data(p: Any, testid: str) -> list[Any]:
+    return p.evaluate(
+        """(t) => {
+        const el = document.querySelector(`[data-testid=${t}]`);
+        return getElement(Number(el.id.replace('ng-', ''))).chart.getOption().series.map((s) => s.data);
+    }""",
+        testid,
+    )
+
+
+def _pv_views(po: float) -> tuple[Any, Any]:
+    """PV on the cart at this PO, tp = 0.15 s: the design and what the page draws of it."""
+    from pendulab.design.registry import design
+    from pendulab.plants import get_plant
+    from pendulab.web.pages.design import views_of
+
+    m = METHODS["pv"]
+    cart = get_plant("ip02-cart", preset=m.example.preset)
+    values = m.check({"po": po, "tp": 0.15}, label=lambda q: q.spelling)
+    d = design("pv", cart, values, checked=False)
+    return d, views_of(d, cart, values, 1.0, poles=False)
+
+
+def test_two_quick_changes_end_on_the_last_and_the_plots_update_in_place(page: Any, server: Any) -> None:
+    """Two specification changes in a row (the second sent while the first is being computed):
+    the page ends on the second design — gains, step response, effort, Bode and the root locus's
+    poles — and keeps drawing in the same elements (the charts and the locus are not re-made, their
+    data are replaced).  A design that fails in between rebuilds the result area, and the next
+    one draws again."""
+    from pendulab.web.pages.design import fmt_value
+
+    p = page.page
+    p.goto(f"{server.url}/design?plant=ip02-cart&method=pv&po=10&tp=0.15")
+    p.wait_for_selector("[data-pole]", timeout=120000)
+    marked = p.evaluate("""() => {
+        const els = [...document.querySelectorAll('.nicegui-echart, [data-testid=locus]')];
+        els.forEach((el) => { el.dataset.kept = 'yes'; });
+        return els.map((el) => el.id);
+    }""")
+    assert len(marked) == 4  # step, effort, Bode and the locus
+    before = {t: _chart_data(p, t) for t in ("step", "effort", "bode")}
+    po = p.get_by_label("po *")
+    po.fill("7")
+    po.press("Enter")
+    po.fill("5")
+    po.press("Enter")
+    p.wait_for_function("window.location.search.includes('po=5')", timeout=30000)
+    d5, v5 = _pv_views(5.0)
+    kp5 = fmt_value(d5.gain("Kp"))  # 341.222
+    p.wait_for_function(
+        f"document.querySelector('[data-testid=gains]').innerText.includes('{kp5}')", timeout=60000
+    )
+    want = {"step": v5.step, "effort": v5.effort, "bode": v5.bode[1]}
+    for t, opts in want.items():  # wait until every chart shows the last design's data
+        first = json.loads(opts["series"][0][":data"])
+        p.wait_for_function(
+            """([t, n, y]) => {
+                const el = document.querySelector(`[data-testid=${t}]`);
+                const d = getElement(Number(el.id.replace('ng-', ''))).chart.getOption().series[0].data;
+                return d.length === n && Math.abs(d[n - 1][1] - y) <= 1e-9 * Math.max(1, Math.abs(y));
+            }""",
+            arg=[t, len(first), first[-1][1]],
+            timeout=60000,
+        )
+    p.wait_for_timeout(1000)  # the first change's answer, were it late, would have arrived by now
+    assert kp5 in p.locator("[data-testid=gains]").inner_text()
+    for t, opts in want.items():
+        got = _chart_data(p, t)
+        assert got != before[t]
+        for s, series in zip(opts["series"], got, strict=True):
+            data = json.loads(s[":data"]) if ":data" in s else s["data"]
+            np.testing.assert_allclose(np.asarray(series, dtype=float), np.asarray(data, dtype=float))
+    poles = np.sort_complex([complex(*q) for q in p.evaluate("window.pendulabLocus.poles")])
+    np.testing.assert_allclose(poles, np.sort_complex(d5.poles), rtol=1e-9)
+    kept = p.evaluate("""() => [...document.querySelectorAll('.nicegui-echart, [data-testid=locus]')]
+        .map((el) => [el.id, el.dataset.kept])""")
+    assert kept == [[i, "yes"] for i in marked]  # the same elements, drawn anew
+    # a value the registry refuses clears the result; the next valid one draws it again
+    po.fill("150")
+    po.press("Enter")
+    p.get_by_test_id("design-error").wait_for(timeout=30000)
+    assert p.locator(".nicegui-echart").count() == 0
+    po.fill("10")
+    po.press("Enter")
+    p.wait_for_selector("[data-pole]", timeout=60000)
+    p.wait_for_function(
+        "document.querySelector('[data-testid=gains]').innerText.includes('274.721')", timeout=60000
+    )
+    p.wait_for_function("document.querySelectorAll('.nicegui-echart canvas').length === 3", timeout=60000)
+    peak = float(np.max(np.asarray(_chart_data(p, "step")[0], dtype=float)[:, 1]))
+    assert peak == pytest.approx(1.1, rel=1e-3)  # PO = 10 % again

@@ -10,7 +10,6 @@ as the same :class:`~pendulab.design.Design` type the page draws.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -348,9 +347,9 @@ def locus_config(locus: Locus, d: Any, values: Mapping[str, Any], k: float, text
         "gains": GAINS.tolist(),
         # one JSON text (parsed by the view): as nested lists, NiceGUI would wrap each of the
         # ~1500 points in an observable list on every redraw
-        "branches": json.dumps(
-            [xy(locus.branches[:, j]) for j in range(locus.branches.shape[1])], separators=(",", ":")
-        ),
+        "branches": "["
+        + ",".join(points_text(xy(locus.branches[:, j])) for j in range(locus.branches.shape[1]))
+        + "]",
         "open": xy(opened),
         "zeros": xy(locus.zeros),
         "fixed": xy(np.asarray(lp.fixed, dtype=complex)),
@@ -366,7 +365,16 @@ def locus_config(locus: Locus, d: Any, values: Mapping[str, Any], k: float, text
 
 def xy_list(a: Any) -> list[list[float]]:
     """Complex points as [[re, im], …] for the view."""
-    return [[float(p.real), float(p.imag)] for p in np.asarray(a, dtype=complex).ravel()]
+    z = np.asarray(a, dtype=complex).ravel()
+    out: list[list[float]] = np.column_stack([z.real, z.imag]).tolist()
+    return out
+
+
+def points_text(points: list[list[float]]) -> str:
+    """[[x, y], …] as a JSON (and JavaScript) array literal with six significant digits — what a
+    drawing a few hundred pixels wide resolves, at half the text of full precision (finite
+    numbers only)."""
+    return "[" + ",".join(f"[{x:.6g},{y:.6g}]" for x, y in points) + "]"
 
 
 def z_region(slope: float | None, sigma: float | None, T: float, n: int = 120) -> np.ndarray:

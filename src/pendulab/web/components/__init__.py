@@ -26,7 +26,8 @@ class RootLocus(Element, component="root_locus.js", dependencies=["svg_kit.js"])
 
     It emits ``drag`` with ``{"s": [re, im], "final": bool}`` (a point of the locus under the
     pointer) and ``gain`` with ``{"k": k}`` (keys); ``run_method("set", {"k", "poles", "text"})``
-    shows the closed-loop poles at the gain the server settled on.
+    shows the closed-loop poles at the gain the server settled on.  A new design replaces the
+    ``config`` prop (with its design number, ``config["design"]``): the view redraws in place.
     """
 
     def __init__(self, config: dict[str, Any]) -> None:

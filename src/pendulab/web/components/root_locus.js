@@ -13,7 +13,8 @@
 // the point (pendulab.control.closed_loop.GainLoop.gain_nearest) and its poles.  Keys (the chart is
 // a slider, role="slider"): ←/↓ and →/↑ change k by 5 % (Shift: 25 %), PageDown/PageUp halve and
 // double it, Home goes back to the design (k = 1); each emits `gain` {k}.  Requests carry a number
-// (seq); `set` names the last one it answers (window.pendulabLocus.answered).
+// (seq); `set` names the last one it answers (window.pendulabLocus.answered).  A new design of the
+// page replaces `config` (with its design number, config.design): the view redraws in place.
 
 import { niceStep, svg, tickText } from "svg_kit";
 
@@ -33,14 +34,10 @@ export default {
     </div>`,
   props: { config: Object },
   mounted() {
-    // the branches come as one JSON text (pendulab.web.locus.locus_config)
-    const c = this.config;
-    this.cfg = typeof c.branches === "string" ? { ...c, branches: JSON.parse(c.branches) } : c;
-    this.k = this.cfg.k;
-    this.poles = this.cfg.poles;
-    // what tests and the benchmark read: requests sent (numbered) and the last one answered
-    this.probe = { k: this.k, poles: this.poles, sent: [], dragging: false, config: this.cfg, updates: 0,
-      seq: 0, answered: 0, answeredAt: null };
+    // what tests and the benchmark read: requests sent (numbered), the last one answered, the
+    // design drawn (config.design, the page's design number) and when it was drawn
+    this.probe = { sent: [], dragging: false, updates: 0, seq: 0, answered: 0, answeredAt: null,
+      design: null, drawnAt: null };
     window.pendulabLocus = this.probe;
     const el = this.$refs.svg;
     this.lastSent = 0;
@@ -49,16 +46,31 @@ export default {
     el.addEventListener("pointerup", (e) => this.up(e));
     el.addEventListener("pointercancel", (e) => this.up(e));
     el.addEventListener("keydown", (e) => this.key(e));
+    this.configure(this.config);
     this.observer = new ResizeObserver(() => this.draw());
     this.observer.observe(el);
-    this.draw();
-    this.announce(this.cfg.text);
+  },
+  watch: {
+    // a new design: the page replaces the config prop (NiceGUI's update) and the same view redraws
+    config(c) {
+      if (c && c.design !== this.cfg.design) this.configure(c);
+    },
   },
   unmounted() {
     if (this.observer) this.observer.disconnect();
     if (this.timer) clearTimeout(this.timer);
   },
   methods: {
+    configure(c) {
+      // the branches come as one JSON text (pendulab.web.locus.locus_config)
+      this.cfg = typeof c.branches === "string" ? { ...c, branches: JSON.parse(c.branches) } : c;
+      this.k = this.cfg.k;
+      this.poles = this.cfg.poles;
+      Object.assign(this.probe, { k: this.k, poles: this.poles, config: this.cfg, design: this.cfg.design });
+      this.draw();
+      this.announce(this.cfg.text);
+      this.probe.drawnAt = performance.now();
+    },
     // -- geometry --------------------------------------------------------------------------------
     view() {
       // the z-plane at one scale on both axes (the unit circle a circle); the s-plane as configured
@@ -71,8 +83,12 @@ export default {
       return [cx - (u * pw) / 2, cx + (u * pw) / 2, cy - (u * ph) / 2, cy + (u * ph) / 2];
     },
     size() {
-      const r = this.$refs.svg.getBoundingClientRect();
-      return [Math.max(r.width, 200), Math.max(r.height, 160)];
+      // measured once per drawing (draw() forgets it): px() runs for every point of every branch
+      if (!this.sz) {
+        const r = this.$refs.svg.getBoundingClientRect();
+        this.sz = [Math.max(r.width, 200), Math.max(r.height, 160)];
+      }
+      return this.sz;
     },
     px(p) {
       const [w, h] = this.size();
@@ -93,6 +109,7 @@ export default {
     // -- drawing ---------------------------------------------------------------------------------
     draw() {
       const el = this.$refs.svg;
+      this.sz = null;
       const [w, h] = this.size();
       el.setAttribute("viewBox", `0 0 ${w} ${h}`);
       while (el.firstChild) el.removeChild(el.firstChild);

@@ -28,6 +28,7 @@ from __future__ import annotations
 import asyncio
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -247,10 +248,12 @@ def effort_options(resp: Mapping[str, Any], plant: Any) -> dict[str, Any] | None
     }
 
 
-def _xy(t: np.ndarray, y: np.ndarray, n: int = 800) -> list[list[float]]:
-    """At most ~n finite [t, y] points (plain arrays first: python-control's named signals index
-    element by element in Python, 3000 calls for one page)."""
-    step = max(1, len(t) // n)
+def _xy(t: np.ndarray, y: np.ndarray, n: int = 600) -> list[list[float]]:
+    """At most n finite [t, y] points, every ⌈len/n⌉-th (plain arrays first: python-control's
+    named signals index element by element in Python, 3000 calls for one page).  A plot is ~450
+    pixels wide: 600 points draw the same curve as the simulation's 1500, at less than half the
+    data to send and for echarts to lay out on every design."""
+    step = max(1, math.ceil(len(t) / n))
     tt = np.asarray(t, dtype=float)[::step]
     yy = np.asarray(y, dtype=float)[::step]
     ok = np.isfinite(yy)
@@ -261,10 +264,11 @@ def _xy(t: np.ndarray, y: np.ndarray, n: int = 800) -> list[list[float]]:
 def _js(points: list[list[float]]) -> str:
     """A series' points as one JavaScript array literal for an echarts ``":data"`` option (NiceGUI
     evaluates ":"-keys in the browser): as a plain list, every [x, y] pair would become one of
-    NiceGUI's observable lists on the server — 18 000 of them for one page, 0.13 s a redraw."""
-    import json
+    NiceGUI's observable lists on the server — 18 000 of them for one page, 0.13 s a redraw.  Six
+    significant digits (:func:`pendulab.web.locus.points_text`): a pixel is 1/450 of the plot."""
+    from pendulab.web.locus import points_text
 
-    return json.dumps(points, separators=(",", ":"))
+    return points_text(points)
 
 
 def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
@@ -279,7 +283,7 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
     m = loop_margins(L)
     poles = np.concatenate([np.atleast_1d(control.poles(T)), np.atleast_1d(control.zeros(T))])
     mags = [abs(p) for p in poles if abs(p) > 1e-9] or [1.0]
-    w = np.geomspace(min(mags) / 100, max(mags) * 100, 600)
+    w = np.geomspace(min(mags) / 100, max(mags) * 100, 300)  # ≥ 30 a decade, 40 at PV
     if d.discrete:
         w = w[w < math.pi / float(d.sample_time)]
     at = 1j * w if not d.discrete else np.exp(1j * w * float(d.sample_time))
@@ -444,6 +448,95 @@ def pole_options(d: Any, values: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+@dataclass(frozen=True)
+class Views:
+    """Everything the page shows of one design, computed off the event loop (:func:`views_of`):
+    the rows of its tables, the echarts options of its plots, the titles that carry numbers."""
+
+    design: Any
+    gains: list[dict[str, Any]]
+    checks: list[dict[str, Any]]
+    intermediate: list[dict[str, Any]]
+    what: str
+    step: dict[str, Any]
+    effort: dict[str, Any] | None
+    effort_title: str
+    #: (title, options or None, message or None); None when not recomputed (a pole being dragged)
+    bode: tuple[str, dict[str, Any] | None, str | None] | None
+    poles: dict[str, Any] | None
+    gain_text: str
+
+
+def views_of(
+    d: Any, plant: Any, values: Mapping[str, Any], k: float, *, bode: bool = True, poles: bool = True
+) -> Views:
+    """The page's content for design ``d`` at loop gain ``k`` (× the design); the Bode diagram
+    only with ``bode`` (its margins are the slow part of a drag), the pole map only with ``poles``
+    (a design with a root locus shows the locus instead)."""
+    resp = response_of(d, plant)
+    u = plant.input_units[0] if plant.input_units else ""
+    peak = None if resp["u"] is None else float(np.nanmax(np.abs(resp["u"])))
+    lim = plant.input_limit
+    effort_title = "Predicted control effort (linear)"
+    if peak is not None:
+        effort_title += f": peak {peak:.3g} {u}" + (
+            "" if lim is None else f" against the limit ±{lim:g} {u}" + (" — SATURATES" if peak > lim else "")
+        )
+    bode_view: tuple[str, dict[str, Any] | None, str | None] | None = None
+    if bode and not resp["reference"]:
+        bode_view = (
+            "Bode",
+            None,
+            "A regulator (u = −K x) has no reference input, so no reference-to-output loop "
+            "to draw; give a setpoint for one.",
+        )
+    elif bode:
+        try:
+            opts, m = bode_options(d)
+            bode_view = (
+                f"Bode: closed loop T and loop L = T/(1 − T); PM {m.phase_margin_deg:.3g}°, "
+                f"GM {m.gain_margin_db:.3g} dB",
+                opts,
+                None,
+            )
+        except (PendulabError, ValueError, np.linalg.LinAlgError, ZeroDivisionError) as exc:
+            bode_view = ("Bode", None, f"not available for this loop: {exc}")
+    checks = [
+        {
+            "check": c.name,
+            "relation": f"{c.relation} {c.specified:g} {c.unit}",
+            "achieved": "—" if c.achieved is None else f"{c.achieved:.5g} {c.unit}",
+            "met": "✓" if c.met else "✗",
+        }
+        for c in d.checks
+    ]
+    return Views(
+        design=d,
+        gains=_quantity_rows(d.gains),
+        checks=checks,
+        intermediate=_quantity_rows(d.intermediate),
+        what=str(resp["what"]),
+        step=step_options(resp, values, d),
+        effort=effort_options(resp, plant),
+        effort_title=effort_title,
+        bode=bode_view,
+        poles=pole_options(d, values) if poles else None,
+        gain_text=gain_text(d, plant, k),
+    )
+
+
+def gain_text(d: Any, plant: Any, k: float) -> str:
+    """What the root locus says under it: k, the gains that scale with it, the closed-loop poles."""
+    from pendulab.web.locus import scales_with_output
+
+    u = plant.input_units[0] if plant.input_units else ""
+    gains = ", ".join(
+        f"{n} = {fmt_value(q.value)} {q.unit}" for n, q in d.gains.items() if scales_with_output(q.unit, u)
+    )
+    poles = fmt_value(np.sort_complex(np.asarray(d.poles)))
+    return f"k = {k:.4g} × the design: {gains}; closed-loop poles {poles}"
+
+
 class DesignPage:
     """One tab's design page (see the module docstring)."""
 
@@ -473,6 +566,8 @@ class DesignPage:
         self.wanted: tuple[float | None, complex | None, bool, int] | None = None
         self.busy = False
         self.target: Any = None  # the example "Run in the lab" opens (web.scenarios.LabTarget)
+        self.layout: str | None = None  # the result area's layout (see _render); None: not built
+        self.charts: dict[str, Any] = {}
 
     # -- layout -------------------------------------------------------------------------------------
     def build(self) -> None:
@@ -620,7 +715,7 @@ class DesignPage:
         ui.navigate.history.replace(self.url(raw, T))
         loop = asyncio.get_running_loop()
         try:
-            d, plant, full, locus, target = await loop.run_in_executor(None, self._design, raw, T)
+            d, plant, full, locus, target, views, cfg = await loop.run_in_executor(None, self._design, raw, T)
         except PendulabError as exc:
             if seq == self.seq:
                 self._problem(str(exc))
@@ -628,7 +723,7 @@ class DesignPage:
         if seq != self.seq:  # a newer request is on its way
             return
         self.target = target
-        self._render(d, plant, full, T, locus)
+        self._render(d, plant, full, T, locus, views, cfg)
         k0, self.initial_gain = self.initial_gain, None
         if k0 is not None and self.view is not None:
             await self._start_gain(k0)
@@ -640,7 +735,9 @@ class DesignPage:
 
     def _design(
         self, raw: Mapping[str, Any], T: float | None
-    ) -> tuple[Any, Any, dict[str, Any], Any, Any]:
+    ) -> tuple[Any, Any, dict[str, Any], Any, Any, Views, dict[str, Any] | None]:
+        """The design and everything the page draws of it (in the executor: nothing heavy runs on
+        the event loop)."""
         from pendulab.design.registry import METHODS, design
         from pendulab.plants import get_plant
         from pendulab.web.app import current
@@ -664,10 +761,19 @@ class DesignPage:
                 locus = exc
             if T is not None and not d.discrete and not isinstance(locus, PendulabError):
                 d = at_gain(d, plant, 1.0, sample_time=T)  # the sampled-data loop the locus draws
-        return d, plant, full, locus, target
+        has_locus = locus is not None and not isinstance(locus, PendulabError)
+        views = views_of(d, plant, full, 1.0, poles=not has_locus)
+        cfg = None
+        if has_locus:
+            from pendulab.web.locus import locus_config
+
+            cfg = locus_config(locus, d, full, 1.0, views.gain_text)
+        return d, plant, full, locus, target, views, cfg
 
     def _problem(self, message: str) -> None:
         self.result.clear()
+        self.layout = None  # the next design builds its elements again
+        self.view = None
         with (
             self.result,
             ui.card().classes("pl-card pl-banner w-full").style("border-color:#c0392b;background:#fdf0ee"),
@@ -675,17 +781,53 @@ class DesignPage:
             ui.label("No design").classes("font-semibold text-red-900")
             ui.label(message).classes("text-red-900").props('data-testid="design-error"')
 
-    def _render(self, d: Any, plant: Any, values: Mapping[str, Any], T: float | None, locus: Any) -> None:
-        """The result of a design: the parts that follow the loop gain are filled by :meth:`_fill`;
-        the root locus (single-loop designs) stays while its gain is dragged."""
+    def _render(
+        self,
+        d: Any,
+        plant: Any,
+        values: Mapping[str, Any],
+        T: float | None,
+        locus: Any,
+        views: Views,
+        cfg: dict[str, Any] | None,
+    ) -> None:
+        """The result of a design.  The elements are made once per layout (with or without a root
+        locus, :meth:`_layout`); a new design of the same layout updates them in place — the
+        tables' rows, the charts' options (echarts setOption on the same instance), the root
+        locus's configuration, the labels' texts — so the browser re-mounts nothing."""
         self.base, self.plant, self.values, self.T_value, self.locus = d, plant, values, T, locus
         self.k = 1.0
+        if cfg is not None:
+            layout = "locus"
+        elif isinstance(locus, PendulabError):
+            layout = f"no locus: {locus}"
+        else:
+            layout = "plain"
+        if layout != self.layout:
+            self._layout(layout, locus)
+        if cfg is not None:
+            cfg = {**cfg, "design": self.seq}  # the view re-draws for a new design number only
+            if self.view is None:
+                self._locus_card(cfg)
+            else:
+                self.view.props["config"] = cfg
+                self.k_input.value = "1"
+                self.k_input.props(remove="error error-message")
+        self._fill(views)
+
+    def _layout(self, layout: str, locus: Any) -> None:
+        """The result area's containers and fixed elements for a layout; :meth:`_fill` puts a
+        design in them (and makes the charts the first time)."""
+        has_locus = layout == "locus"
+        self.layout = layout
         self.view = None
+        self.charts = {}
+        self.head_key: Any = ()  # no header yet (see _head)
+        self.note_labels: list[Any] = []
         self.result.clear()
-        has_locus = locus is not None and not isinstance(locus, PendulabError)
         # with a locus, nothing above it changes height while its pole is dragged: it sits in the
         # first row, beside the gains and checks
-        self.table_cls = "w-full" if has_locus else "grow"
+        table_cls = "w-full" if has_locus else "grow"
         with self.result:
             self.head = ui.column().classes("w-full gap-1")
             self.tables: ui.element
@@ -693,7 +835,7 @@ class DesignPage:
                 with ui.row().classes("w-full gap-3 no-wrap items-start"):
                     self.tables = ui.column().classes("w-1/2 gap-3")
                     with ui.card().classes("pl-card gap-1 w-1/2"):
-                        self.poles_box = ui.column().classes("w-full gap-1")
+                        self.poles_box = ui.column().classes("w-full gap-1")  # the locus
                 self.plots = ui.row().classes("w-full gap-3 no-wrap items-start")
                 with ui.row().classes("w-full gap-3 no-wrap items-start"):
                     self.bode_card = ui.card().classes("pl-card gap-1 w-1/2")
@@ -704,24 +846,44 @@ class DesignPage:
                 with ui.row().classes("w-full gap-3 no-wrap items-start"):
                     self.bode_card = ui.card().classes("pl-card gap-1 w-1/2")
                     with ui.card().classes("pl-card gap-1 w-1/2"):
-                        self.poles_box = ui.column().classes("w-full gap-1")  # filled by _fill
+                        self.poles_box = ui.column().classes("w-full gap-1")
+                        with self.poles_box:
+                            _title("Closed-loop poles and the region Ω")
                         if isinstance(locus, PendulabError):
                             ui.label(f"No root locus: {locus}").classes("pl-muted").props(
                                 'data-testid="no-locus"'
                             )
                 self.inter = ui.column().classes("w-full gap-1")
-        if has_locus:
-            self._locus_card()
-        self._fill(d)
+        with self.tables:
+            with ui.card().classes(f"pl-card gap-1 {table_cls}"):
+                self.gains_title = _title("")
+                self.gains_table = _quantity_table('flat dense wrap-cells data-testid="gains"')
+            with ui.card().classes(f"pl-card gap-1 {table_cls}"):
+                _title("Specification checks")
+                self.checks_table = (
+                    ui.table(columns=_cols("check", "relation", "achieved", "met"), rows=[])
+                    .props('flat dense wrap-cells data-testid="checks"')
+                    .classes("w-full")
+                )
+        with self.plots:
+            with ui.card().classes("pl-card gap-1 w-1/2") as self.step_card:
+                self.step_title = _title("")
+            with ui.card().classes("pl-card gap-1 w-1/2") as self.effort_card:
+                self.effort_title = _title("")
+        with self.bode_card:
+            self.bode_title = _title("")
+            self.bode_text = ui.label("").classes("pl-muted")
+        with self.inter, ui.card().classes("pl-card w-full gap-1"):
+            _title("Every intermediate value of the derivation")
+            self.inter_table = _quantity_table("flat dense wrap-cells")
 
-    def _locus_card(self) -> None:
+    def _locus_card(self, cfg: dict[str, Any]) -> None:
         from pendulab.web.components import RootLocus
-        from pendulab.web.locus import GAINS, locus_config
+        from pendulab.web.locus import GAINS
 
         self.poles_box.clear()
         with self.poles_box:
             card_title("Root locus over the loop gain k — drag a pole (■) along its branch")
-            cfg = locus_config(self.locus, self.base, self.values, self.k, self._gain_text(self.base))
             self.view = RootLocus(cfg).classes("h-[330px]").props('data-testid="locus"')
             self.view.on("drag", self._on_drag)
             self.view.on("gain", self._on_key_gain)
@@ -741,115 +903,85 @@ class DesignPage:
                     "(Shift: bigger steps), PageUp/PageDown, Home (the design)."
                 ).classes("pl-muted")
 
-    def _gain_text(self, d: Any) -> str:
-        u = self.plant.input_units[0] if self.plant.input_units else ""
-        from pendulab.web.locus import scales_with_output
-
-        gains = ", ".join(
-            f"{n} = {fmt_value(q.value)} {q.unit}"
-            for n, q in d.gains.items()
-            if scales_with_output(q.unit, u)
+    def _fill(self, v: Views) -> None:
+        """Everything that follows the gain — header, gains, checks, response, effort, Bode (unless
+        ``v.bode`` is None: kept while a pole is dragged), pole map — updated in place."""
+        d = v.design
+        self._head(d)
+        self.gains_title.text = "Gains (pendulab's sign)" + (
+            "" if self.k == 1.0 else f" at k = {self.k:.4g} × the design"
         )
-        poles = fmt_value(np.sort_complex(np.asarray(d.poles)))
-        return f"k = {self.k:.4g} × the design: {gains}; closed-loop poles {poles}"
+        self.gains_table.rows = v.gains
+        self.checks_table.rows = v.checks
+        self.step_title.text = f"Closed-loop response ({v.what})"
+        self._chart("step", self.step_card, v.step, "w-full h-[300px]", 'data-testid="step"')
+        self.effort_title.text = v.effort_title
+        self._chart("effort", self.effort_card, v.effort, "w-full h-[300px]", 'data-testid="effort"')
+        if v.bode is not None:
+            title, opts, text = v.bode
+            self.bode_title.text = title
+            self.bode_text.text = text or ""
+            self.bode_text.set_visibility(text is not None)
+            self._chart("bode", self.bode_card, opts, "w-full h-[320px]", 'data-testid="bode"')
+        if self.layout != "locus":
+            self._chart("poles", self.poles_box, v.poles, "w-full h-[320px]", 'data-testid="poles"')
+        self.inter_table.rows = v.intermediate
+        if [lb.text for lb in self.note_labels] != list(d.notes):
+            for lb in self.note_labels:
+                lb.delete()
+            with self.inter:
+                self.note_labels = [ui.label(note).classes("pl-muted") for note in d.notes]
 
-    def _fill(self, d: Any, *, bode: bool = True) -> None:
-        """Everything that follows the gain: header, gains, checks, response, effort, Bode, poles."""
-        plant, values, T = self.plant, self.values, self.T_value
-        for box in (self.head, self.tables, self.plots, self.inter):
-            box.clear()
-        if bode:
-            self.bode_card.clear()
-        with self.head:
-            with ui.row().classes("w-full items-center gap-3"):
-                ui.label(f"{d.method} on {plant.name}").classes("text-base font-semibold")
-                ui.badge("stable" if d.stable else "UNSTABLE closed loop").props(
-                    f'color={"positive" if d.stable else "negative"} data-testid="stability"'
-                )
-                ui.badge(
-                    "all specifications met" if d.met else f"{len(d.misses())} specification(s) missed"
-                ).props(f"outline color={'positive' if d.met else 'negative'}")
-                ui.space()
-                target = self.target
-                if target is None:
-                    ui.label("no example scenario of this plant to run it in the lab").classes(
-                        "pl-muted"
-                    ).props('data-testid="run-in-lab-none"')
-                else:
-                    tip = f"opens the lab on the example {target.name!r} ({target.title}) with this design"
-                    ui.link("Run in the lab", self._lab_link(values, T)).props(
-                        f'data-testid="run-in-lab" title="{_attr(tip)}"'
-                    )
-                    ui.label(f"on {target.name}").classes("pl-muted").props('data-testid="lab-target"')
-            if target is not None and not target.exact:
-                ui.label(f"Run in the lab: {target.note}.").classes("pl-muted")
-            ui.label(f"{d.law}   — {d.source}").classes("pl-muted")
-        with self.tables:
-            with ui.card().classes(f"pl-card gap-1 {self.table_cls}"):
-                card_title(
-                    "Gains (pendulab's sign)"
-                    + ("" if self.k == 1.0 else f" at k = {self.k:.4g} × the design")
-                )
-                _quantity_table(d.gains, 'flat dense wrap-cells data-testid="gains"')
-            with ui.card().classes(f"pl-card gap-1 {self.table_cls}"):
-                card_title("Specification checks")
-                rows = [
-                    {
-                        "check": c.name,
-                        "relation": f"{c.relation} {c.specified:g} {c.unit}",
-                        "achieved": "—" if c.achieved is None else f"{c.achieved:.5g} {c.unit}",
-                        "met": "✓" if c.met else "✗",
-                    }
-                    for c in d.checks
-                ]
-                ui.table(columns=_cols("check", "relation", "achieved", "met"), rows=rows).props(
-                    'flat dense wrap-cells data-testid="checks"'
-                ).classes("w-full")
-        resp = response_of(d, plant)
-        self.reference = resp["reference"]
-        with self.plots:
-            with ui.card().classes("pl-card gap-1 w-1/2"):
-                card_title(f"Closed-loop response ({resp['what']})")
-                ui.echart(step_options(resp, values, d)).classes("w-full h-[300px]").props(
-                    'data-testid="step"'
-                )
-            with ui.card().classes("pl-card gap-1 w-1/2"):
-                eff = effort_options(resp, plant)
-                peak = None if resp["u"] is None else float(np.nanmax(np.abs(resp["u"])))
-                lim = plant.input_limit
-                title = "Predicted control effort (linear)"
-                if peak is not None:
-                    title += f": peak {peak:.3g} {plant.input_units[0]}" + (
-                        ""
-                        if lim is None
-                        else f" against the limit ±{lim:g} {plant.input_units[0]}"
-                        + (" — SATURATES" if peak > lim else "")
-                    )
-                card_title(title)
-                if eff is not None:
-                    ui.echart(eff).classes("w-full h-[300px]")
-        with self.bode_card:
-            if not bode:
-                pass
-            elif not resp["reference"]:
-                card_title("Bode")
-                ui.label(
-                    "A regulator (u = −K x) has no reference input, so no reference-to-output loop "
-                    "to draw; give a setpoint for one."
-                ).classes("pl-muted")
-            else:
-                self._bode(d)
-        if self.locus is None or isinstance(self.locus, PendulabError):
-            self.poles_box.clear()
-            with self.poles_box:
-                card_title("Closed-loop poles and the region Ω")
-                ui.echart(pole_options(d, values)).classes("w-full h-[320px]")
-        with self.inter, ui.card().classes("pl-card w-full gap-1"):
-            card_title("Every intermediate value of the derivation")
-            _quantity_table(d.intermediate, "flat dense wrap-cells")
-        with self.inter:
-            for note in d.notes:
-                ui.label(note).classes("pl-muted")
+    def _chart(self, key: str, box: Any, options: dict[str, Any] | None, classes: str, props: str) -> None:
+        """The chart ``key`` (last in ``box``) showing ``options``: the same echarts instance gets the
+        new options (NiceGUI's update → setOption); made when missing, removed for None."""
+        chart = self.charts.get(key)
+        if options is None:
+            if chart is not None:
+                chart.delete()
+                del self.charts[key]
+        elif chart is None:
+            with box:
+                self.charts[key] = ui.echart(options).classes(classes).props(props)
+        else:
+            chart.props["options"] = options
+
+    def _head(self, d: Any) -> None:
+        """The header: the method and plant, stability and the checks' verdict, "Run in the lab"."""
+        target = self.target
+        key = None if target is None else (target.name, target.title, target.exact, target.note)
+        if key != self.head_key:
+            self.head_key = key
+            self.head.clear()
+            with self.head:
+                with ui.row().classes("w-full items-center gap-3"):
+                    self.h_title = ui.label("").classes("text-base font-semibold")
+                    self.h_stable = ui.badge("").props('data-testid="stability"')
+                    self.h_met = ui.badge("").props("outline")
+                    ui.space()
+                    if target is None:
+                        ui.label("no example scenario of this plant to run it in the lab").classes(
+                            "pl-muted"
+                        ).props('data-testid="run-in-lab-none"')
+                    else:
+                        tip = (
+                            f"opens the lab on the example {target.name!r} ({target.title}) with this design"
+                        )
+                        self.h_link = ui.link("Run in the lab", "/lab").props(
+                            f'data-testid="run-in-lab" title="{_attr(tip)}"'
+                        )
+                        ui.label(f"on {target.name}").classes("pl-muted").props('data-testid="lab-target"')
+                if target is not None and not target.exact:
+                    ui.label(f"Run in the lab: {target.note}.").classes("pl-muted")
+                self.h_law = ui.label("").classes("pl-muted")
+        self.h_title.text = f"{d.method} on {self.plant.name}"
+        self.h_stable.text = "stable" if d.stable else "UNSTABLE closed loop"
+        self.h_stable.props(f"color={'positive' if d.stable else 'negative'}")
+        self.h_met.text = "all specifications met" if d.met else f"{len(d.misses())} specification(s) missed"
+        self.h_met.props(f"color={'positive' if d.met else 'negative'}")
+        if target is not None:
+            self.h_link.props["href"] = self._lab_link(self.values, self.T_value)
+        self.h_law.text = f"{d.law}   — {d.source}"
 
     # -- the loop gain ---------------------------------------------------------------------------
     async def _on_drag(self, e: Any) -> None:
@@ -903,51 +1035,26 @@ class DesignPage:
             while self.wanted is not None:
                 want_k, want_s, want_final, want_request = self.wanted
                 self.wanted = None
+                snapshot = (self.locus, self.base, self.plant, self.values)
                 try:
-                    got, dk = await loop.run_in_executor(None, self._at_gain, want_k, want_s)
+                    got, views, poles = await loop.run_in_executor(
+                        None, _at_gain, *snapshot, want_k, want_s, want_final
+                    )
                 except PendulabError as exc:
                     ui.notify(f"loop gain: {exc}", type="negative", position="bottom-right")
                     return
                 if seq != self.seq:  # the design changed meanwhile
                     return
                 self.k = got
-                self._fill(dk, bode=want_final)
+                self._fill(views)
                 self.k_input.value = f"{got:.6g}"
                 self.view.run_method(
-                    "set",
-                    {
-                        "k": got,
-                        "poles": [[float(p.real), float(p.imag)] for p in self.locus.loop.poles(got)],
-                        "text": self._gain_text(dk),
-                        "seq": want_request,
-                    },
+                    "set", {"k": got, "poles": poles, "text": views.gain_text, "seq": want_request}
                 )
                 raw = {n: v for n, v in self.values.items() if v is not None}
                 ui.navigate.history.replace(self.url(raw, self.T_value))
         finally:
             self.busy = False
-
-    def _at_gain(self, k: float | None, s: complex | None) -> tuple[float, Any]:
-        from pendulab.web.inputs import number
-        from pendulab.web.locus import GAINS, at_gain
-
-        if s is not None:
-            k = self.locus.gain_nearest(s)
-        k = number(k, "loop gain k", lo=float(GAINS[0]), hi=float(GAINS[-1]))
-        return k, at_gain(self.base, self.plant, k)
-
-    def _bode(self, d: Any) -> None:
-        try:
-            opts, m = bode_options(d)
-        except (PendulabError, ValueError, np.linalg.LinAlgError, ZeroDivisionError) as exc:
-            card_title("Bode")
-            ui.label(f"not available for this loop: {exc}").classes("pl-muted")
-            return
-        card_title(
-            f"Bode: closed loop T and loop L = T/(1 − T); PM {m.phase_margin_deg:.3g}°, "
-            f"GM {m.gain_margin_db:.3g} dB"
-        )
-        ui.echart(opts).classes("w-full h-[320px]")
 
     def _lab_link(self, values: Mapping[str, Any], T: float | None) -> str:
         """The lab page on the example chosen for this design (:func:`example_for_design`), with
@@ -970,13 +1077,45 @@ def _request(args: Any) -> int:
     return v if isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31 else 0
 
 
-def _quantity_table(quantities: Mapping[str, Any], props: str) -> None:
-    """A table of named quantities (gains, intermediate values): value, unit and equation."""
-    rows = [
+def _at_gain(
+    locus: Any,
+    base: Any,
+    plant: Any,
+    values: Mapping[str, Any],
+    k: float | None,
+    s: complex | None,
+    final: bool,
+) -> tuple[float, Views, list[list[float]]]:
+    """The design at loop gain k (or at the gain whose pole is nearest s) and what the page draws of
+    it, with the closed-loop poles the locus marks (in the executor)."""
+    from pendulab.web.inputs import number
+    from pendulab.web.locus import GAINS, at_gain
+
+    if s is not None:
+        k = locus.gain_nearest(s)
+    k = number(k, "loop gain k", lo=float(GAINS[0]), hi=float(GAINS[-1]))
+    views = views_of(at_gain(base, plant, k), plant, values, k, bode=final, poles=False)
+    return k, views, [[float(p.real), float(p.imag)] for p in locus.loop.poles(k)]
+
+
+def _quantity_rows(quantities: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The rows of a table of named quantities (gains, intermediate values): value, unit, equation."""
+    return [
         {"name": k, "value": fmt_value(q.value), "unit": q.unit, "equation": q.equation}
         for k, q in quantities.items()
     ]
-    ui.table(columns=_cols("name", "value", "unit", "equation"), rows=rows).props(props).classes("w-full")
+
+
+def _quantity_table(props: str) -> Any:
+    """An empty table of named quantities (its rows: :func:`_quantity_rows`)."""
+    return (
+        ui.table(columns=_cols("name", "value", "unit", "equation"), rows=[]).props(props).classes("w-full")
+    )
+
+
+def _title(text: str) -> Any:
+    """A card's title whose text changes with the design (:func:`card_title`'s look)."""
+    return ui.label(text).classes("pl-card-title")
 
 
 def _cols(*names: str) -> list[dict[str, Any]]:
