@@ -4,11 +4,21 @@ Starts ``pendulab lab`` (no kernels warmed: the design page needs none) and the 
 opens the design page of a classical method (PV on the IP02 cart) and of an LMI (lmi-decay on the
 ball balancer), and changes one specification field ``--changes`` times (alternating between two
 values).  Measured in the page (performance.now()): from the keydown of Enter in the field to the
-first animation frame at which the page shows the new design — the gains table with the gain the
-library computes for the new value, the step response and the Bode diagram redrawn.  The same-run
-baseline is the design call alone (``registry.design`` in this process, same values), so the ratio
-says what the page adds to the method.  The root locus (PV) is timed too: from the keydown of → on
-the locus (5 % more loop gain) to the page at the new gain.
+animation frame after the first one at which the page shows the new design (so that frame has
+been painted):
+
+* the gains table shows the gain the library computes for the new value;
+* every chart of the page (step response, control effort, Bode; the pole map where there is no
+  root locus) holds the new design's data in its echarts instance: ``chart.getOption()``'s series
+  — the number of points and the sum of the y values of each — equal what the page's own
+  :func:`pendulab.web.pages.design.views_of` gives for the new design, computed here (the page
+  updates its charts in place, setOption on the same instance, so a chart being there says nothing;
+  echarts paints synchronously inside setOption, so the data in the model are the data drawn);
+* the root locus (PV) has drawn the new design: its closed-loop poles are the new design's.
+
+The same-run baseline is the design call alone (``registry.design`` in this process, same values),
+so the ratio says what the page adds to the method.  The root locus (PV) is timed too: from the
+keydown of → on the locus (5 % more loop gain) to the page's answer at the new gain arriving.
 
     python benchmarks/design_latency.py [--changes 20] [--json PATH]
 
@@ -39,44 +49,89 @@ CASES = [
      "K"),
 ]
 
-#: resolves when the gains table shows `want` and every chart of the page is a new one, drawn
-WAIT_JS = """([want, t0, n]) => new Promise((resolve) => {
+#: resolves (the time since t0, ms) on the animation frame after the first one at which the gains
+#: table shows `want`, every chart's echarts data match `charts` (data-testid → [[points, Σy] per
+#: series]) and the root locus (if `poles`) shows those closed-loop poles
+WAIT_JS = """([want, t0, charts, poles]) => new Promise((resolve) => {
+    const close = (a, b) => Math.abs(a - b) <= 1e-9 * Math.max(1, Math.abs(a), Math.abs(b));
+    const seen = new Map();  // chart element -> the options object last checked, and the verdict
+    const holds = (el) => {
+        const vm = getElement(Number(el.id.replace('ng-', '')));
+        if (!vm || !vm.chart) return false;
+        const last = seen.get(el);
+        if (last && last.options === vm.options && last.ok) return true;
+        const series = vm.chart.getOption()?.series || [];
+        const want = charts[el.dataset.testid];
+        const ok = want !== undefined && series.length === want.length && series.every((s, i) => {
+            const d = s.data || [];
+            let y = 0;
+            for (const p of d) y += Array.isArray(p) ? p[1] : 0;
+            return d.length === want[i][0] && close(y, want[i][1]);
+        });
+        seen.set(el, { options: vm.options, ok });
+        return ok;
+    };
+    const locusHolds = () => {
+        const got = (window.pendulabLocus || {}).poles || [];
+        const near = (g, q) => Math.hypot(g[0] - q[0], g[1] - q[1]) <= 1e-6 * Math.max(1, Math.hypot(...q));
+        return got.length === poles.length && poles.every((q) => got.some((g) => near(g, q)));
+    };
     const done = () => {
         const g = document.querySelector('[data-testid=gains]');
         if (!g || !g.innerText.includes(want)) return false;
-        const charts = [...document.querySelectorAll('.nicegui-echart')];
-        return charts.length >= n
-            && charts.every((c) => c.dataset.fresh !== 'no' && c.querySelector('canvas'));
+        const els = [...document.querySelectorAll('.nicegui-echart')];
+        return els.length === Object.keys(charts).length && els.every(holds) && (!poles || locusHolds());
     };
-    const tick = () => done() ? resolve(performance.now() - t0) : requestAnimationFrame(tick);
+    const tick = () => done()
+        ? requestAnimationFrame(() => resolve(performance.now() - t0))
+        : requestAnimationFrame(tick);
     tick();
 })"""
 
-#: marks the charts as stale and notes the time of the next Enter keydown
+#: notes the time of the next Enter keydown
 ARM_JS = """() => {
-    const charts = document.querySelectorAll('.nicegui-echart');
-    for (const el of charts) el.dataset.fresh = 'no';
     window.__t0 = null;
     document.addEventListener('keydown', (e) => { if (e.key === 'Enter') window.__t0 = performance.now(); },
                               {capture: true, once: true});
-    return charts.length;
 }"""
 
 
-def expected(method: str, plant_name: str, values: dict[str, Any], gain: str) -> tuple[str, float]:
-    """The first entry of ``gain`` as the page formats it, and the design call's time (s)."""
+def _fingerprint(options: dict[str, Any]) -> list[list[float]]:
+    """[number of points, Σ y] of each series of an echarts option (its ``":data"`` JSON text or
+    ``data``), as WAIT_JS reads them from the chart."""
+    out = []
+    for s in options["series"]:
+        data = json.loads(s[":data"]) if ":data" in s else s.get("data", [])
+        out.append([len(data), sum(float(p[1]) for p in data)])
+    return out
+
+
+def expected(method: str, plant_name: str, values: dict[str, Any], gain: str) -> dict[str, Any]:
+    """What the page must show for this design (the first entry of ``gain`` as the page formats it,
+    the charts' fingerprints, the root locus's closed-loop poles or None) and the design call's time
+    (s) — the page's own steps (DesignPage._design, views_of), timed for the design call only."""
     from pendulab.design.registry import METHODS, design
     from pendulab.plants import get_plant
-    from pendulab.web.pages.design import fmt_value
+    from pendulab.web.pages.design import SINGLE_LOOP, fmt_value, views_of
 
     m = METHODS[method]
     plant = get_plant(plant_name, preset=m.example.preset if plant_name == m.example.plant else None)
+    if plant_name == m.example.plant and m.example.parameters:
+        plant = plant.with_params(**m.example.parameters)
     full = m.check(values, label=lambda p: p.spelling)
     t = time.perf_counter()
     d = design(method, plant, full, checked=False)
     dt = time.perf_counter() - t
-    text = fmt_value(d.gain(gain)).strip("[]").split(",")[0].split(";")[0]
-    return text, dt
+    has_locus = m.family == SINGLE_LOOP
+    v = views_of(d, plant, full, 1.0, poles=not has_locus)
+    bode = None if v.bode is None else v.bode[1]
+    charts = {"step": v.step, "effort": v.effort, "bode": bode, "poles": v.poles}
+    return {
+        "want": fmt_value(d.gain(gain)).strip("[]").split(",")[0].split(";")[0],
+        "call": dt,
+        "charts": {k: _fingerprint(o) for k, o in charts.items() if o is not None},
+        "poles": [[float(p.real), float(p.imag)] for p in d.poles] if has_locus else None,
+    }
 
 
 def measure(pg: Any, url: str, case: tuple[Any, ...], changes: int) -> dict[str, Any]:
@@ -94,13 +149,14 @@ def measure(pg: Any, url: str, case: tuple[Any, ...], changes: int) -> dict[str,
     page_ms, call_ms = [], []
     for i in range(changes):
         v = values[i % 2]
-        want, call = expected(method, plant, {**base, pname: float(v)}, gain)
-        call_ms.append(1000 * call)
+        e = expected(method, plant, {**base, pname: float(v)}, gain)
+        call_ms.append(1000 * e["call"])
         inp.fill(v)
-        n = int(pg.evaluate(ARM_JS))
+        pg.evaluate(ARM_JS)
         inp.press("Enter")
         pg.wait_for_function("window.__t0 !== null")
-        page_ms.append(float(pg.evaluate(WAIT_JS, [want, pg.evaluate("window.__t0"), n])))
+        args = [e["want"], pg.evaluate("window.__t0"), e["charts"], e["poles"]]
+        page_ms.append(float(pg.evaluate(WAIT_JS, args)))
         time.sleep(0.2)
     return {
         "case": label,
@@ -110,6 +166,7 @@ def measure(pg: Any, url: str, case: tuple[Any, ...], changes: int) -> dict[str,
         "page_max_ms": round(max(page_ms), 1),
         "design_call_median_ms": round(statistics.median(call_ms), 1),
         "ratio_median": round(statistics.median(page_ms) / max(statistics.median(call_ms), 1e-9), 2),
+        "page_ms": [round(v, 1) for v in page_ms],
     }
 
 
@@ -133,6 +190,7 @@ def measure_locus(pg: Any, url: str, changes: int) -> dict[str, Any]:
         "page_median_ms": round(statistics.median(out), 1),
         "page_p95_ms": round(percentile(out, 0.95), 1),
         "page_max_ms": round(max(out), 1),
+        "page_ms": [round(v, 1) for v in out],
     }
 
 
