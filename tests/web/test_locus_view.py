@@ -109,3 +109,21 @@ def test_a_discrete_locus_view_shades_outside_omega() -> None:
     assert d.stable and d.response is not None
     # sampled at 5 ms (tp = 0.15 s is 30 samples) the PV loop keeps its overshoot close to 10 %
     assert d.response.overshoot_pct == pytest.approx(10.0, abs=3.0)
+
+
+def test_the_bode_diagram_at_a_locus_gain_has_no_round_off_zero() -> None:
+    """PV (PO = 5 %, tp = 0.15 s) moved to k = 2.511886 on the locus: ss2tf gives its T(s) a
+    1.4e-14 s numerator term, a zero at 1.5e17 rad/s. Drawn, the Bode axis ran to 1e19 rad/s and
+    the loop L = T/(1 − T) — type 1, second order, its phase never −180° — showed 'GM 314 dB'."""
+    import json
+
+    from pendulab.web.pages.design import bode_options
+
+    cart = get_plant("ip02-cart")
+    d = at_gain(design("pv", cart, {"po": 5.0, "tp": 0.15}), cart, 2.511886)
+    opts, m = bode_options(d)
+    w = np.asarray([p[0] for p in json.loads(opts["series"][0][":data"])])
+    wn = float(np.max(np.abs(d.poles)))
+    assert w.max() <= 100.0 * wn * 1.01 and w.min() >= wn / 100.0 / 1.01
+    assert m.gain_margin_db == math.inf and m.phase_crossover is None
+    assert 60.0 < m.phase_margin_deg < 80.0

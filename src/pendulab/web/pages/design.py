@@ -278,12 +278,13 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
     from pendulab.web.locus import loop_margins
 
     cl = d.closed_loop
-    T = control.ss2tf(cl[0, 0])
+    T = _without_round_off_zeros(control.ss2tf(cl[0, 0]))
     L = control.minreal(T / (1 - T), verbose=False)
     m = loop_margins(L)
     poles = np.concatenate([np.atleast_1d(control.poles(T)), np.atleast_1d(control.zeros(T))])
     mags = [abs(p) for p in poles if abs(p) > 1e-9] or [1.0]
-    w = np.geomspace(min(mags) / 100, max(mags) * 100, 300)  # ≥ 30 a decade, 40 at PV
+    # 300 frequencies, log-spaced: 75 a decade for PV's four decades, ~40 over eight
+    w = np.geomspace(min(mags) / 100, max(mags) * 100, 300)
     if d.discrete:
         w = w[w < math.pi / float(d.sample_time)]
     at = 1j * w if not d.discrete else np.exp(1j * w * float(d.sample_time))
@@ -357,6 +358,28 @@ def bode_options(d: Any) -> tuple[dict[str, Any], Any]:
         ],
     }
     return opts, m
+
+
+def _without_round_off_zeros(T: Any) -> Any:
+    """T(s) (or T(z)) without the leading numerator coefficients ss2tf leaves from round-off: at
+    some gains PV's T = ωn²/(s² + 2ζωn s + ωn²) comes out as (1.4e-14 s + 2104)/(…), a zero at
+    ±1.5e17 rad/s that stretched the Bode axis to 1e19 rad/s and, negative, gave a finite
+    'GM 314 dB' to a loop whose gain margin is infinite.  A leading term is dropped when, at the
+    top of the plotted band (100 × the largest pole; |z| = 1 for a discrete loop), it is below
+    1e-9 of the numerator's largest term — a real zero that far out changes nothing drawn."""
+    import control
+
+    num = np.atleast_1d(np.squeeze(np.asarray(T.num[0][0], dtype=float)))
+    den = np.atleast_1d(np.squeeze(np.asarray(T.den[0][0], dtype=float)))
+    if num.size < 2:
+        return T
+    p = np.abs(np.atleast_1d(control.poles(T)))
+    top = 1.0 if T.isdtime(strict=True) else 100.0 * max(float(np.max(p)) if p.size else 1.0, 1.0)
+    terms = np.abs(num) * top ** np.arange(num.size - 1, -1, -1, dtype=float)
+    if not np.all(np.isfinite(terms)) or not np.any(terms > 0):
+        return T
+    first = int(np.argmax(terms > 1e-9 * np.max(terms)))
+    return T if first == 0 else control.tf(num[first:], den, T.dt)
 
 
 def pole_options(d: Any, values: Mapping[str, Any]) -> dict[str, Any]:
