@@ -1099,7 +1099,7 @@ class DesignPage:
                 except PendulabError as exc:
                     ui.notify(f"loop gain: {exc}", type="negative", position="bottom-right")
                     return
-                if seq != self.seq:  # the design changed meanwhile
+                if seq != self.seq or snapshot[1] is not self.base:  # the design changed meanwhile
                     return
                 self.k = got
                 self._fill(views)
