@@ -31,8 +31,8 @@ class Warmed:
     plant: str
     model_s: float  # deriving the equations and writing the model code (sympy), or loading it
     functions_s: float  # the numba-compiled model functions (vectorized rhs, output, energy)
-    kernel_s: float  # the engine's kernel for one run (Simulator, the lab)
-    batch_s: float  # the engine's kernel for a batch of runs (monte_carlo, sweeps, maps)
+    kernel_s: float  # the engine's kernels for one run (Simulator, the lab): general and plain
+    batch_s: float  # the engine's kernels for a batch of runs (monte_carlo, sweeps, maps)
     total_s: float
 
     def to_dict(self) -> dict[str, Any]:
@@ -43,6 +43,7 @@ def warm_plant(name: str) -> Warmed:
     """Compile (or load from the cache) everything a simulation of the library plant ``name`` uses."""
     import numpy as np
 
+    from .control import StateFeedback
     from .plants import get_plant
     from .sim import Simulator
     from .sim.batch import monte_carlo
@@ -61,11 +62,16 @@ def warm_plant(name: str) -> Warmed:
     if c.derive is not None:
         c.derive(np.array(c.p))
     t2 = time.perf_counter()
-    sim = Simulator(plant)
-    sim.advance(1)
+    # open loop (u = the reference) takes the general kernel; a state-feedback regulator (no
+    # reference, no controller state) the plain one (see pendulab.sim._kernel.kernel_for)
+    regulator = StateFeedback(np.zeros((plant.n_u, plant.n_x)))
+    for law in (None, regulator):
+        sim = Simulator(plant, law)
+        sim.advance(1)
     t3 = time.perf_counter()
     # two runs: a single run goes through the one-run kernel; two take the batch kernel's lanes
-    monte_carlo(plant, None, distributions={}, n_runs=2, t_final=sim.dt, workers=1)
+    for law in (None, regulator):
+        monte_carlo(plant, law, distributions={}, n_runs=2, t_final=sim.dt, workers=1)
     t4 = time.perf_counter()
     return Warmed(name, t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)
 

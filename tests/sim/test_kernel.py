@@ -63,7 +63,7 @@ def test_pasted_kernel_equals_the_called_kernel_bit_for_bit() -> None:
     for paste in (True, False):
         push = [sg.force_pulse("x_c", 2.0, 0.3, 0.5), sg.poke("alpha", 0.2, 1.0)]
         sim = Simulator(plant, law, x0=X0, nonideal=chain, seed=4, disturbances=push)
-        sim._run = K.kernel_for(plant.compiled, paste=paste)
+        sim._paste = paste
         sim.advance(1500)
         runs.append(sim.trajectory())
     np.testing.assert_array_equal(runs[0].x, runs[1].x)
@@ -79,7 +79,7 @@ def test_pasted_rhs_with_vectorizable_sin_cos_agrees_with_the_called_rhs() -> No
     runs = []
     for paste in (True, False):
         sim = Simulator(plant, law, x0=X0)
-        sim._run = K.kernel_for(plant.compiled, paste=paste)
+        sim._paste = paste
         sim.advance(3000)
         runs.append(sim.trajectory())
     np.testing.assert_allclose(runs[0].x, runs[1].x, rtol=0, atol=1e-12)
@@ -384,5 +384,106 @@ def test_warm_compiles_the_batch_kernel_too() -> None:
 
     c = get_plant("ip02-sip").compiled
     warm_plant("ip02-sip")
-    key = (c.rhs_rows.__module__, c.rhs_rows.__name__, True, K.BATCH_LANES)
-    assert key in K._KERNELS and (key[:3] + (1,)) in K._KERNELS
+    # one run and a batch, each in the general and the plain kernel
+    for lanes in (1, K.BATCH_LANES):
+        for plain in (False, True):
+            assert (c.rhs_rows.__module__, c.rhs_rows.__name__, True, lanes, plain) in K._KERNELS
+
+
+def test_fma_rounds_once() -> None:
+    import numba as nb
+
+    @nb.njit
+    def f(a, b, c):  # type: ignore[no-untyped-def]
+        return K.fma(a, b, c)
+
+    e = 2.0**-30
+    assert (1 + e) * (1 - e) - 1.0 == 0.0  # unfused, the product rounds to 1 ...
+    assert f(1 + e, 1 - e, -1.0) == -(2.0**-60)  # ... fused, the exact −e² survives
+    assert f(2.0, 3.0, 1) == 7.0
+
+
+def _general_run(sim: Simulator, n: int) -> Simulator:
+    """``sim`` advanced n steps in the general kernel, whatever its set-up."""
+    sim._config()
+    sim._plain = False
+    sim.advance(n)
+    assert list(sim._kernels) == [(1, False)]
+    return sim
+
+
+@pytest.mark.parametrize(
+    ("what", "kw", "plain"),
+    [
+        ("a regulator", {}, True),
+        ("saturated, quantized, noisy, sampled", {"sampled": True}, True),
+        ("a controller state", {"law": StateFeedback(SIP_K, K_i=np.array([[-0.5]]),
+                                                     E=np.array([[1.0, 0.0, 0.0, 0.0]]))}, False),
+        ("a force", {"disturbances": [sg.force_pulse("x_c", 1.0, 0.1, 0.2)]}, False),
+        ("a limit", {"limits": [Limit.symmetric("x_c", 0.5)]}, False),
+        ("a velocity filter",
+         {"sampled": True, "nonideal": NonIdealities(velocity_filter=ni.VelocityFilter(["x_c"]))}, False),
+    ],
+)  # fmt: skip
+def test_the_plain_kernel_serves_only_plain_runs_and_equals_the_general_one(
+    what: str, kw: dict, plain: bool
+) -> None:
+    plant = _sip()
+    kw = dict(kw)
+    law = kw.pop("law", StateFeedback(SIP_K, sample_time=2e-3 if kw.pop("sampled", False) else None))
+    if law.sample_time and "nonideal" not in kw:
+        kw["nonideal"] = NonIdealities(
+            saturation=ni.Saturation(3.0),
+            quantization=ni.Quantization({"alpha": ni.encoder_step(4096)}),
+            noise=ni.Noise({"x_c": 1e-4}),
+        )
+    fast = Simulator(plant, law, x0=X0, seed=3, **kw)
+    fast.advance(1500)
+    assert list(fast._kernels) == [(1, plain)], what
+    slow = _general_run(Simulator(plant, law, x0=X0, seed=3, **kw), 1500)
+    a, b = fast.trajectory(), slow.trajectory()
+    for key in ("x", "u", "u_cmd", "y"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+    assert np.abs(a.x).max() > 0.05
+
+
+def test_a_plain_batch_equals_the_general_single_runs_bit_for_bit() -> None:
+    plant = _sip()
+    law = StateFeedback(SIP_K)
+    dists = {"Mp": ("relative_uniform", 0.1, 0.0), "Mc": ("relative_uniform", 0.1, 0.0)}
+    res = monte_carlo(plant, law, distributions=dists, n_runs=18, t_final=1.0, x0=X0, seed=7)
+    assert res.peak_abs_x is not None
+    for i in (0, 9, 17):
+        p = plant.with_params(Mp=float(res.params["Mp"][i]), Mc=float(res.params["Mc"][i]))
+        one = _general_run(Simulator(p, law, x0=X0), 1000)
+        np.testing.assert_array_equal(res.x_final[i], one.x)
+        np.testing.assert_array_equal(res.peak_abs_x[i], one.peak)
+
+
+def test_is_plain_reads_every_switch() -> None:
+    plant = _sip()
+    sim = Simulator(plant, StateFeedback(SIP_K), x0=X0)
+    CF, CI = sim._config()
+    assert K.is_plain(CF, CI, 0) and not K.is_plain(CF, CI, 1)
+    for at in K._PLAIN_ZERO:
+        ci = CI.copy()
+        ci[at] = 1
+        assert not K.is_plain(CF, ci, 0), K.CI_HEADER[at]
+    cf = CF.copy()
+    cf[2] = 30.0  # a camera
+    assert not K.is_plain(cf, CI, 0)
+    ci = CI.copy()
+    ci[CI[K.I_LACT] + 1] = 1  # a limit on alpha
+    assert not K.is_plain(CF, ci, 0)
+
+
+def test_the_plant_keeps_its_operating_jacobians_and_hands_out_copies() -> None:
+    plant = get_plant("ip02-sip", preset="long")
+    A, B, C = plant.jacobians()
+    A[:] = 0.0
+    A2, B2, C2 = plant.jacobians()
+    assert np.abs(A2).max() > 1.0 and A2 is not A
+    for kept, anew in zip((A2, B2, C2), plant._jacobians(None, None)):
+        np.testing.assert_array_equal(kept, anew)
+    xe = np.array([0.0, 0.2, 0.0, 0.0])  # elsewhere: computed, not the cached ones
+    assert not np.allclose(plant.jacobians(xe, [0.0])[0], A2)

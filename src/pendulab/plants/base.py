@@ -502,7 +502,19 @@ class LagrangianPlant(Plant):
         return e.reshape(X.shape[:-1])
 
     def jacobians(self, x0: Any = None, u0: Any = None) -> tuple[np.ndarray, ...]:
-        """Exact A = ∂F/∂x, B = ∂F/∂u, C = ∂h/∂x at (x0, u0) from the symbolic derivatives."""
+        """Exact A = ∂F/∂x, B = ∂F/∂u, C = ∂h/∂x at (x0, u0) from the symbolic derivatives
+        (default: the operating point; those are computed once per plant — its parameters never
+        change — and every call gets its own copies)."""
+        if x0 is None and u0 is None:
+            return tuple(M.copy() for M in self._operating_jacobians)
+        return self._jacobians(x0, u0)
+
+    @cached_property
+    def _operating_jacobians(self) -> tuple[np.ndarray, ...]:
+        # every Simulator's automatic sub-step rule asks for them (~50 µs each time otherwise)
+        return self._jacobians(None, None)
+
+    def _jacobians(self, x0: Any, u0: Any) -> tuple[np.ndarray, ...]:
         x_op, u_op = self._operating(x0, u0)
         g = self._code()
         n, nx, nu = self.n_q, self.n_x, self.n_u

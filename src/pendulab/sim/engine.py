@@ -38,6 +38,7 @@ from __future__ import annotations
 import copy
 import functools
 import math
+import os
 import sys
 import threading
 from collections.abc import Sequence
@@ -150,10 +151,26 @@ def _bytes(n: float) -> str:
     return f"{n:.3g} TiB"  # pragma: no cover
 
 
+#: max |eig(A)| by A's shape and bytes: every Simulator of the same loop asks again (a Monte
+#: Carlo's, a CLI's repeated simulate); the eigensolver is a quarter of a short run's set-up
+_MODES: dict[tuple[tuple[int, ...], bytes], float] = {}
+
+
 def _largest_mode(A: np.ndarray) -> float:
     """max |eig(A)| (inf when A holds non-finite numbers or the eigensolver fails)."""
     if not A.size:
         return 0.0
+    key = (A.shape, np.ascontiguousarray(A, dtype=np.float64).tobytes())
+    lam = _MODES.get(key)
+    if lam is None:
+        lam = _eig_magnitude(A)
+        if len(_MODES) >= 256:  # a bound, not an LRU: the set-ups of one session are few
+            _MODES.clear()
+        _MODES[key] = lam
+    return lam
+
+
+def _eig_magnitude(A: np.ndarray) -> float:
     if not np.all(np.isfinite(A)):
         return math.inf
     try:
@@ -318,10 +335,10 @@ class Simulator:
             raise SimulationError(f"cancel must be a threading.Event; got {type(cancel).__name__}")
         self._cancel = threading.Event() if cancel is None else cancel
         c = plant.compiled
-        from pendulab.sim._kernel import kernel_for
-
-        self._run = kernel_for(c)
-        self._batch_run: Any = None  # the batch kernel (BATCH_LANES lanes), compiled on first use
+        # the compiled kernels by (lanes, plain), loaded on first use (see _kernel)
+        self._kernels: dict[tuple[int, bool], Any] = {}
+        self._paste = True  # the plant's rhs written into the kernel's loop (False: called)
+        self._plain = False  # the packed set-up can take the plain kernel (set by _config)
         self.n_x, self.n_u, self.n_q = int(c.n_x), int(c.n_u), int(c.n_q)
         self._cfg: tuple[np.ndarray, np.ndarray] | None = None
         if not isinstance(max_events, (int, np.integer)) or max_events < 1:
@@ -386,10 +403,10 @@ class Simulator:
         self._nonideal_arrays()
         self._limits = list(limits)
         self._limit_arrays()
-        if seed is None:
-            seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
+        if seed is None:  # 63 bits of the OS's entropy (what SeedSequence() draws, 7x faster)
+            seed = int.from_bytes(os.urandom(8), "little") >> 1
         self.seed = int(seed)
-        self.rng = np.random.default_rng(self.seed)
+        self._rng: np.random.Generator | None = None  # made from the seed on first use (rng)
         self.substeps = int(self._substeps(substeps))
         self._cfg = None
         self.metadata = dict(metadata or {})
@@ -401,6 +418,14 @@ class Simulator:
         self._spare: np.ndarray | None = None
         self._p_log: list[tuple[float, str, float]] = []
         self._check_initial_limits()
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The measurement noise's generator, seeded with :attr:`seed` (made when first needed: a
+        run without noise never draws)."""
+        if self._rng is None:
+            self._rng = np.random.default_rng(self.seed)
+        return self._rng
 
     # -- packed state ---------------------------------------------------------------------------
     @property
@@ -484,14 +509,13 @@ class Simulator:
         cfg = (CF, CI, n_sub)
         n = state.n_runs
         if n == 1:
-            return self._run_lanes(self._run, state, noise, rec, n_steps, cfg)
-        from pendulab.sim._kernel import BATCH_LANES, kernel_for
+            return self._run_lanes(self._kernel(1), state, noise, rec, n_steps, cfg)
+        from pendulab.sim._kernel import BATCH_LANES
 
-        if self._batch_run is None:
-            self._batch_run = kernel_for(self.plant.compiled, lanes=BATCH_LANES)
         L = BATCH_LANES
+        batch_run = self._kernel(L)
         if n == L:
-            return self._run_lanes(self._batch_run, state, noise, rec, n_steps, cfg)
+            return self._run_lanes(batch_run, state, noise, rec, n_steps, cfg)
         done = 0
         for a in range(0, n, L):  # lanes of L runs, the last one padded with stopped runs
             b = min(n, a + L)
@@ -499,7 +523,7 @@ class Simulator:
             nz = np.zeros((L, *noise.shape[1:]))
             nz[: b - a] = noise[a:b]
             rc = np.empty((L, *rec.shape[1:]))
-            done = max(done, self._run_lanes(self._batch_run, lanes, nz, rc, n_steps, cfg))
+            done = max(done, self._run_lanes(batch_run, lanes, nz, rc, n_steps, cfg))
             state.put_lanes(a, lanes)
             rec[a:b] = rc[: b - a]
         return done
@@ -541,7 +565,7 @@ class Simulator:
     def _config(self) -> tuple[np.ndarray, np.ndarray]:
         """The kernel's shared floats and ints (CF, CI), packed again after any set-up change."""
         if self._cfg is None:
-            from pendulab.sim._kernel import pack_config
+            from pendulab.sim._kernel import is_plain, pack_config
 
             R = self.R
             sizes = {
@@ -589,7 +613,21 @@ class Simulator:
             self._cfg = pack_config(
                 sizes, st.offsets(), st.law_offsets(), floats, ints, self.dt, _TOL * self.dt, self.cam_fps
             )
+            self._plain = is_plain(*self._cfg, 0)
         return self._cfg
+
+    def _kernel(self, lanes: int) -> Any:
+        """The compiled kernel of ``lanes`` lanes for the set-up packed by :meth:`_config` (call
+        that first): the plain kernel when the set-up and the signals allow (:func:`is_plain`:
+        the same results, a faster loop), else the general one."""
+        plain = self._plain and not self.spec.shape[0]
+        run = self._kernels.get((lanes, plain))
+        if run is None:
+            from pendulab.sim._kernel import kernel_for
+
+            run = kernel_for(self.plant.compiled, paste=self._paste, lanes=lanes, plain=plain)
+            self._kernels[(lanes, plain)] = run
+        return run
 
     # -- set-up helpers ---------------------------------------------------------------------------
     def _step_at(self, t: float) -> int:
@@ -1260,7 +1298,8 @@ class Simulator:
         rec = np.empty((1, n_rec + 1, self._rec_width))  # a row to spare (see trajectory)
         st = self._state
         P, S, IST, L = st.flat()
-        got = self._run(P, S, IST, L, noise, st.EV, rec, CF, CI, self.spec, self.table, self._ext(k0, n), n)
+        run = self._kernel(1)
+        got = run(P, S, IST, L, noise, st.EV, rec, CF, CI, self.spec, self.table, self._ext(k0, n), n)
         nr = int(st.n_recorded[0])
         if nr:
             if self.stride == 1:
@@ -1340,8 +1379,9 @@ class Simulator:
                 out.append(Event(float(t), kind_s, names[si], float(val), self._lim_reason[si]))
         return out
 
-    def _final_row(self) -> tuple[np.ndarray, ...]:
-        """Values at the current instant without advancing (u in effect, y last measured)."""
+    def _final_row(self, x: np.ndarray, xc: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Values at the current instant (state x, controller state xc) without advancing (u in
+        effect, y last measured)."""
         R = self.R
         r = np.zeros(R.n_r + self.n_q)
         if self.spec.shape[0]:
@@ -1351,9 +1391,9 @@ class Simulator:
             eval_signals(self.spec, self.table, ext, 0, self.t, False, _TOL * self.dt, r)
         if R.discrete:
             return self.uh.copy(), self.ym.copy(), self.rs.copy()
-        v = np.concatenate([r[: R.n_r], self.x])
-        u = np.clip(R.C @ self.xc + R.D @ v, R.u_min, R.u_max)
-        return u, self.x.copy(), r[: R.n_r]
+        v = np.concatenate([r[: R.n_r], x])
+        u = np.clip(R.C @ xc + R.D @ v, R.u_min, R.u_max)
+        return u, x.copy(), r[: R.n_r]
 
     def trajectory(self, *, take: bool = False) -> Trajectory:
         """Everything recorded so far plus the current instant as the last sample.
@@ -1363,7 +1403,8 @@ class Simulator:
         the last call of a run, e.g. :func:`~pendulab.sim.run.simulate`'s: a run advanced in one
         call then gives its Trajectory views of the kernel's record rows, no copy of them.
         """
-        uc_f, y_f, r_f = self._final_row()
+        x, xc = self.x, self.xc  # (views of the run's state: one look-up each)
+        uc_f, y_f, r_f = self._final_row(x, xc)
         ua_f = np.clip(uc_f, -self.sat, self.sat)
         ua_f = np.where(np.abs(ua_f) <= self.dead, 0.0, ua_f - np.sign(ua_f) * self.dead)
 
@@ -1372,7 +1413,7 @@ class Simulator:
         spare = self._spare
         if take and spare is not None and len(self._rec) == 1 and spare.shape[0] == len(self._rec[0][0]) + 1:
             # one block with a row to spare: the current instant goes there, the columns are views
-            spare[-1] = np.concatenate([self.x, uc_f, ua_f, y_f, r_f, self.xc])
+            spare[-1] = np.concatenate([x, uc_f, ua_f, y_f, r_f, xc])
             cols = self._columns([(np.append(self._rec[0][0], self.k), spare)])
             ks = cols["k"]
 
@@ -1388,9 +1429,10 @@ class Simulator:
 
         if take:
             self._rec, self._rec_rows, self._spare = [], 0, None
+        p_values = np.asarray(self.plant.compiled.p, dtype=float).tolist()
         meta = {
             "plant": self.plant.name,
-            "parameters": dict(zip(self.param_names, (float(v) for v in self.plant.compiled.p))),
+            "parameters": dict(zip(self.param_names, p_values)),
             "parameter_changes": list(self._p_log),
             "controller": repr(self.law),
             "reference": repr(self._reference),
@@ -1406,12 +1448,12 @@ class Simulator:
         }
         return Trajectory(
             t=ks * self.dt,
-            x=cat("x", self.x, self.n_x),
+            x=cat("x", x, self.n_x),
             u_cmd=cat("uc", uc_f, self.n_u),
             u=cat("ua", ua_f, self.n_u),
             y=cat("y", y_f, self.n_x),
             r=cat("r", r_f, R.n_r),
-            xc=cat("xc", self.xc, R.n_c),
+            xc=cat("xc", xc, R.n_c),
             events=self.events(),
             status=self.status,
             state_names=self.sig.state_names,
