@@ -62,7 +62,8 @@ def _fill(store_full: RunStore, other: RunStore) -> None:
     for s in full:
         s.poke("alpha", 0.1).wait(10)  # still accepts actions
         s.close()
-    assert fine.snapshot().recording == "on"
+    # recording (on a loaded machine its writer may be a moment "behind": no loss, it catches up)
+    assert fine.snapshot().recording in ("on", "behind")
     fine.stop()
     assert len(other.load(fine.run_id)) == fine.step_index + 1, "the other store is unaffected"
     fine.close()

@@ -108,21 +108,32 @@ def _emit(lines: list[str], targets: Sequence[str], exprs: Sequence[sp.Expr], in
 
 
 def _solve_lines(n: int, indent: str) -> list[str]:
-    """Unrolled Gaussian elimination without pivoting for M (m_i_j) a = f (f_i) → a_i."""
+    """Unrolled Gaussian elimination without pivoting for M (m_i_j) a = f (f_i) → a_i.
+
+    Every pivot but the last is inverted once (r_k = 1 / A_k_k) and multiplied by where the
+    elimination and the back substitution would divide by it: one division a pivot instead of
+    one a use.  A division is the slowest operation in the loop (~14 cycles of latency, and a
+    quarter of the multiply's throughput), and a parameter-only pivot's reciprocal is off the
+    critical path (measured on the SIP, the generated kernels: one lane 87.9 → 84.5 ns a step, 16
+    lanes 35.4 → 34.3 ns a run-step).  The result differs from dividing by at most an ulp or two.
+    """
     out = []
     for i in range(n):
         for j in range(n):
             out.append(f"{indent}A_{i}_{j} = m_{i}_{j}")
         out.append(f"{indent}b_{i} = f_{i}")
     for k in range(n):
+        if k < n - 1:
+            out.append(f"{indent}r_{k} = 1.0 / A_{k}_{k}")
         for i in range(k + 1, n):
-            out.append(f"{indent}l_ = A_{i}_{k} / A_{k}_{k}")
+            out.append(f"{indent}l_ = A_{i}_{k} * r_{k}")
             for j in range(k + 1, n):
                 out.append(f"{indent}A_{i}_{j} -= l_ * A_{k}_{j}")
             out.append(f"{indent}b_{i} -= l_ * b_{k}")
     for i in reversed(range(n)):
         acc = " - ".join([f"b_{i}"] + [f"A_{i}_{j} * a_{j}" for j in range(i + 1, n)])
-        out.append(f"{indent}a_{i} = ({acc}) / A_{i}_{i}")
+        scale = f"/ A_{i}_{i}" if i == n - 1 else f"* r_{i}"
+        out.append(f"{indent}a_{i} = ({acc}) {scale}")
     return out
 
 

@@ -210,10 +210,12 @@ def monte_carlo(
     if derive is not None and drawn:  # refresh each run's parameter-only subexpressions
         for i in range(n_runs):
             derive(P[i])
-    run_seeds = np.random.SeedSequence(seed).spawn(n_runs)
     nx = proto.n_x
     n_rec = proto.record_rows(N)
     n_noise = proto.noise_rows(N)
+    # run i's noise from the i-th child of the seed (spawned only when there is noise to draw:
+    # 1000 children cost ~15 ms, a tenth of a short batch)
+    run_seeds = np.random.SeedSequence(seed).spawn(n_runs) if n_noise else []
     if keep_states and proto.max_record_bytes is not None:
         size = n_runs * (n_rec + 1) * nx * 8
         if size > proto.max_record_bytes:
