@@ -304,7 +304,13 @@ def _kcos(r):  # type: ignore[no-untyped-def]
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _reduce(x):  # type: ignore[no-untyped-def]
     # x − n·π/2 in three parts (Cody–Waite), each product subtracted exactly by the fused operation
-    fn = math.floor(x * _INV_PIO2 + 0.5)  # (an integer in numba)
+    y = x * _INV_PIO2 + 0.5
+    if 0.0 <= y < 1.0:
+        # n = 0 (|x| ≲ π/4, e.g. a pendulum near upright): the three steps below would give x
+        # itself, bit for bit; skipping them takes the float → integer → float round trip off
+        # the critical path (SIP, one lane: 84 → 68 ns a step; 16 lanes 38.8 → 37.6 ns)
+        return x, 0
+    fn = math.floor(y)  # (an integer in numba)
     mf = -float(fn)
     r = fma(mf, _PIO2_1, x)
     r = fma(mf, _PIO2_2, r)
