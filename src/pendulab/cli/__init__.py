@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -125,6 +126,13 @@ def _leave_to_the_exit() -> None:
 
 
 def _run(argv: Sequence[str]) -> int:
+    if _chosen(argv) == "lab":
+        # the lab server's own numpy work is small matrices — a design page's design, response
+        # and Bode diagram, the plants page — while the browsers and the lab's workers (already
+        # single-threaded, lab/remote.py) share the cores: OpenBLAS's second thread only competes
+        # with them (PV design page, load ~5, 18 changes each, interleaved: server work median
+        # 67 ms with one thread, 137 ms with two; the change 161 vs 245 ms). Before numpy loads.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     # one handler for the whole command: a Ctrl-C while the parser is built (the commands'
     # imports) is as clean as one during the run
     from ..errors import PendulabError  # here, not at the top: it imports numpy, which a command
