@@ -211,17 +211,29 @@ def test_runs_page_compare_overlay_export_mat_parquet_delete(page: Any, server: 
     p.wait_for_selector("text=x_c [m]")
     p.wait_for_selector(".nicegui-echart canvas")
     page.shot("runs-compare")
+    # an export downloads one file per selected run: both runs' files, of this format, arrive
+    # before the next button is pressed (their order is the browser's)
+    got: list[Any] = []
+    p.on("download", got.append)
     for fmt, label in (("mat", "MATLAB .mat"), ("parquet", "Parquet")):
-        with p.expect_download() as dl:
-            p.get_by_role("button", name=f"Export {label}").click()
-        path = tmp_path / dl.value.suggested_filename
-        dl.value.save_as(path)
-        assert path.suffix == f".{fmt}"
-        if fmt == "mat":
-            m = scipy.io.loadmat(path)
-            assert m["t"].size > 1000
-        else:
-            assert pq.read_table(path).num_rows > 1000
+        n0 = len(got)
+        p.get_by_role("button", name=f"Export {label}").click()
+        for _ in range(600):
+            if len(got) >= n0 + 2:
+                break
+            p.wait_for_timeout(100)
+        assert len(got) == n0 + 2, [d.suggested_filename for d in got]
+        names = sorted(d.suggested_filename for d in got[n0:])
+        assert all(any(n.startswith(f"run-{i}-") for n in names) for i in ids), names
+        for dl in got[n0:]:
+            path = tmp_path / dl.suggested_filename
+            dl.save_as(path)
+            assert path.suffix == f".{fmt}"
+            if fmt == "mat":
+                m = scipy.io.loadmat(path)
+                assert m["t"].size > 1000
+            else:
+                assert pq.read_table(path).num_rows > 1000
     # delete the first run (confirmed), it is gone from the table
     p.locator("tr", has=p.locator(f"td:text-is('{ids[1]}')")).first.locator(".q-checkbox").click()
     p.get_by_role("button", name="Delete").click()

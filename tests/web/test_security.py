@@ -348,3 +348,35 @@ def test_bad_field_values_show_a_message_on_the_page(page: Any, server: Any) -> 
     p.wait_for_function(
         "window.pendulabLab.last.st === 'running' && window.pendulabLab.last.t > 0.5", timeout=60000
     )
+
+
+def test_a_request_whose_client_left_ends_quietly_and_other_errors_propagate() -> None:
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from pendulab.web.security import ClientGone
+
+    async def left(scope, receive, send):  # type: ignore[no-untyped-def]
+        await receive()  # the browser went away: what BaseHTTPMiddleware then raises
+        raise RuntimeError("No response returned.")
+
+    async def broken(scope, receive, send):  # type: ignore[no-untyped-def]
+        raise RuntimeError("something else")
+
+    def run(app, message):  # type: ignore[no-untyped-def]
+        async def receive():  # type: ignore[no-untyped-def]
+            return message
+
+        async def send(m):  # type: ignore[no-untyped-def]
+            pass
+
+        guard = ClientGone(app)
+        with ThreadPoolExecutor(1) as pool:  # (a loop of its own: another test's may be running here)
+            pool.submit(asyncio.run, guard({"type": "http"}, receive, send)).result()
+        return guard
+
+    assert run(left, {"type": "http.disconnect"}).dropped == 1
+    with pytest.raises(RuntimeError, match="No response returned"):  # the client is still there
+        run(left, {"type": "http.request", "body": b""})
+    with pytest.raises(RuntimeError, match="something else"):
+        run(broken, {"type": "http.disconnect"})

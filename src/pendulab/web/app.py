@@ -115,6 +115,7 @@ def serve(
     register_pages()
     if token:
         ng_app.add_middleware(security.AccessGuard, token=token)
+    ng_app.add_middleware(security.ClientGone)  # (added last: the outermost layer)
     security.harden_socketio(core.sio)
     ng_app._exception_handlers[:] = [security.exception_handler]  # noqa: SLF001 - replaces log.exception
 

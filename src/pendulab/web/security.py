@@ -125,6 +125,45 @@ class AccessGuard:
         await send({"type": "http.response.body", "body": body})
 
 
+class ClientGone:
+    """ASGI middleware: a request whose browser went away before its answer ends quietly.
+
+    Starlette's ``BaseHTTPMiddleware`` (NiceGUI's own middlewares are built on it) raises
+    ``RuntimeError("No response returned.")`` when the client disconnects mid-request — a page
+    navigated away, a tab closed, a download cancelled — and uvicorn logs it as an "Exception in
+    ASGI application" traceback although nothing went wrong in the lab.  This layer, the
+    outermost, watches the request's messages: that error after an ``http.disconnect`` is the
+    client's leaving and is dropped; every other exception, and that one while the client is
+    still there, propagates as before.
+    """
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+        self.dropped = 0
+
+    async def __call__(
+        self, scope: dict[str, Any], receive: Callable[..., Any], send: Callable[..., Any]
+    ) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        gone = False
+
+        async def watched() -> Any:
+            nonlocal gone
+            message = await receive()
+            if message.get("type") == "http.disconnect":
+                gone = True
+            return message
+
+        try:
+            await self.app(scope, watched, send)
+        except RuntimeError as exc:
+            if not (gone and str(exc) == "No response returned."):
+                raise
+            self.dropped += 1
+
+
 # -- websocket message checks -----------------------------------------------------------------------
 @dataclass
 class Stats:
