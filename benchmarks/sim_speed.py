@@ -13,7 +13,8 @@ kernel) and, in a subprocess with empty caches, cold (generating and compiling t
 
 The floor: a hand-specialized scalar numba loop of the same workload (the SIP's equations written
 out with scalars, u = −K x, RK4, peak |x|) is timed in the same run, for one run and for the Monte
-Carlo on as many threads as the engine uses.  It is a fair peer: for one run it returns what the
+Carlo on as many threads as the engine uses, the two alternating (30 single runs and 5 Monte Carlo
+batches each; best and median ratios printed).  It is a fair peer: for one run it returns what the
 user gets from the engine — fresh arrays of t, x and u at every step (x is y here, and u the
 command: no saturation in this workload, nor in the engine's run) — and for the Monte Carlo what
 the batch keeps, the final state and peak |x| (no rows); the targets (issue 15) are the
@@ -145,6 +146,20 @@ def hand_monte_carlo(x0, K, D, dt, n, workers):  # type: ignore[no-untyped-def]
     return XF, PK
 
 
+def interleaved(fa, fb, n):  # type: ignore[no-untyped-def]
+    """Times of fa and fb called alternately n times each (so both see the same machine), and
+    their last results."""
+    ta, tb, ra, rb = [], [], None, None
+    for _ in range(n):
+        t = time.perf_counter()
+        ra = fa()
+        ta.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        rb = fb()
+        tb.append(time.perf_counter() - t)
+    return np.array(ta), np.array(tb), ra, rb
+
+
 def best_of(fn, n):  # type: ignore[no-untyped-def]
     ts = []
     out = None
@@ -202,14 +217,21 @@ def main() -> None:
     ref = simulate(plant, law, x0=X0, t_final=T_FINAL, method="reference")
     rows = []
 
-    t_ours, tr = best_of(lambda: simulate(plant, law, x0=X0, t_final=T_FINAL), 5)
-    rows.append(("pendulab RK4 (dt=1 ms)", t_ours, np.abs(tr.x - ref.x).max()))
-    # the hand-specialized scalar loop: same model (the plant's derived coefficients), same K
+    # the hand-specialized scalar loop: same model (the plant's derived coefficients), same K;
+    # the two alternate, 30 runs each (an engine's first few runs after its first call are up to
+    # 2x slower while the allocator and caches settle; the hand loop's are not)
     n_p0 = len(c.param_names)
     d_nom = np.ascontiguousarray(np.asarray(c.p)[n_p0:])
     Kv = np.ascontiguousarray(K[0])
     hand_simulate(X0, Kv, d_nom, DT, 1)  # compile
-    t_hand, (_, X_hand, U_hand) = best_of(lambda: hand_simulate(X0, Kv, d_nom, DT, round(T_FINAL / DT)), 5)
+    te, th, tr, (_, X_hand, U_hand) = interleaved(
+        lambda: simulate(plant, law, x0=X0, t_final=T_FINAL),
+        lambda: hand_simulate(X0, Kv, d_nom, DT, round(T_FINAL / DT)),
+        30,
+    )
+    t_ours, t_hand = float(te.min()), float(th.min())
+    single_median_ratio = float(np.median(te) / np.median(th))
+    rows.append(("pendulab RK4 (dt=1 ms)", t_ours, np.abs(tr.x - ref.x).max()))
     hand_err = float(max(np.abs(X_hand - tr.x).max(), np.abs(U_hand - tr.u).max()))
     rows.append(("hand-specialized scalar numba loop (the floor)", t_hand, np.abs(X_hand - ref.x).max()))
     t_over, _ = best_of(lambda: simulate(plant, law, x0=X0, t_final=DT), 20)
@@ -269,19 +291,15 @@ def main() -> None:
     lab_cpu = (time.thread_time() - cpu0) / (sum(steps) * DT)
     lab_wall = (time.perf_counter() - w0) / (sum(steps) * DT)
 
-    # Monte Carlo: 1000 runs, ±10 % on the masses, three times (the machine is shared: spread)
+    # Monte Carlo: 1000 runs, ±10 % on the masses; it and the hand loop's alternate, five times each
     dists = {"Mp": ("relative_uniform", 0.1, 0.0), "Mc": ("relative_uniform", 0.1, 0.0)}
-    monte_carlo(plant, law, distributions=dists, n_runs=4, t_final=0.01, x0=X0, progress=False)
-    mc_times = []
-    for _ in range(3):
-        t = time.perf_counter()
-        mc = monte_carlo(
+
+    def engine_mc():  # type: ignore[no-untyped-def]
+        return monte_carlo(
             plant, law, distributions=dists, n_runs=args.runs, t_final=T_FINAL, x0=X0, progress=False
         )
-        mc_times.append(time.perf_counter() - t)
-    t_mc = min(mc_times)
-    mc_rate = args.runs * T_FINAL / t_mc
-    mc_rates = sorted(args.runs * T_FINAL / tt for tt in mc_times)
+
+    mc = engine_mc()  # (a warm-up; its drawn parameters are every call's: the same seed)
     # the hand loop's Monte Carlo: the same drawn parameters, as many threads as the engine uses
     P = np.tile(np.asarray(c.p), (args.runs, 1))
     for name, vals in mc.params.items():
@@ -291,13 +309,15 @@ def main() -> None:
     D = np.ascontiguousarray(P[:, n_p0:])
     workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     hand_monte_carlo(X0, Kv, D[:2], DT, 10, workers)  # compile
-    hand_times = []
-    for _ in range(3):
-        t = time.perf_counter()
-        hxf, _ = hand_monte_carlo(X0, Kv, D, DT, round(T_FINAL / DT), workers)
-        hand_times.append(time.perf_counter() - t)
-    hand_rate = args.runs * T_FINAL / min(hand_times)
+    mc_times, hand_times, mc, (hxf, _) = interleaved(
+        engine_mc, lambda: hand_monte_carlo(X0, Kv, D, DT, round(T_FINAL / DT), workers), 5
+    )
+    t_mc = float(mc_times.min())
+    mc_rate = args.runs * T_FINAL / t_mc
+    mc_rates = sorted(args.runs * T_FINAL / tt for tt in mc_times)
+    hand_rate = args.runs * T_FINAL / float(hand_times.min())
     hand_rates = sorted(args.runs * T_FINAL / tt for tt in hand_times)
+    mc_median_ratio = float(np.median(hand_times) / np.median(mc_times))
     mc_vs_hand = float(np.abs(hxf - mc.x_final).max())
     t_cold = None if args.no_cold else cold_first_call()
 
@@ -309,18 +329,20 @@ def main() -> None:
         print(f"{name:52s} {tt:10.4f} {tt / t_ours:8.1f}x {err:18.2e}")
     print(f"speed-up vs input_output_response: {t_ct / t_ours:.0f}x (target >= 150x)")
     print(
-        f"single run vs the hand loop: {t_ours / t_hand:.2f}x its time (target <= 1.5x; the two agree to "
+        f"single run vs the hand loop (30 each, alternating): best {t_ours / t_hand:.2f}x its time, "
+        f"median {single_median_ratio:.2f}x (target <= 1.5x; the two agree to "
         f"{hand_err:.1e}); overhead around the loop (a one-step simulate): {t_over * 1e3:.3f} ms "
         "(target <= 0.5 ms)"
     )
     print(
         f"Monte Carlo {args.runs} runs x 10 s: best {t_mc:.2f} s wall = {mc_rate:,.0f} sim s/s, "
-        f"three runs {', '.join(f'{r:,.0f}' for r in mc_rates)} (target >= 20,000);"
+        f"five runs {', '.join(f'{r:,.0f}' for r in mc_rates)} (target >= 20,000);"
         f" within limits {mc.summary()['fraction_within_limits']:.3f}"
     )
     print(
-        f"hand loop Monte Carlo on {workers} threads: best {hand_rate:,.0f} sim s/s, three runs "
-        f"{', '.join(f'{r:,.0f}' for r in hand_rates)}; engine / hand = {mc_rate / hand_rate:.2f}x "
+        f"hand loop Monte Carlo on {workers} threads (alternating with the engine's): best "
+        f"{hand_rate:,.0f} sim s/s, five runs {', '.join(f'{r:,.0f}' for r in hand_rates)}; engine / "
+        f"hand = {mc_rate / hand_rate:.2f}x best, {mc_median_ratio:.2f}x median "
         f"(target >= 2x; final states agree to {mc_vs_hand:.1e})"
     )
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -344,11 +366,14 @@ def main() -> None:
         "hand_loop": {
             "single_wall_s": t_hand,
             "single_ratio_engine_to_hand": t_ours / t_hand,
+            "single_ratio_engine_to_hand_median": single_median_ratio,
+            "single_runs_each": int(te.size),
             "single_max_state_difference": hand_err,
             "monte_carlo_sim_s_per_wall_s": hand_rate,
             "monte_carlo_sim_s_per_wall_s_all": hand_rates,
             "monte_carlo_threads": workers,
             "monte_carlo_ratio_engine_to_hand": mc_rate / hand_rate,
+            "monte_carlo_ratio_engine_to_hand_median": mc_median_ratio,
             "monte_carlo_max_final_state_difference": mc_vs_hand,
         },
         "overhead_one_step_simulate_s": t_over,

@@ -487,3 +487,10 @@ def test_the_plant_keeps_its_operating_jacobians_and_hands_out_copies() -> None:
         np.testing.assert_array_equal(kept, anew)
     xe = np.array([0.0, 0.2, 0.0, 0.0])  # elsewhere: computed, not the cached ones
     assert not np.allclose(plant.jacobians(xe, [0.0])[0], A2)
+
+
+def test_the_default_blocks_are_the_batch_kernels_lanes() -> None:
+    from pendulab.study import sweeps
+
+    assert inspect.signature(monte_carlo).parameters["block"].default == K.BATCH_LANES
+    assert sweeps.LANES % K.BATCH_LANES == 0

@@ -15,7 +15,7 @@ from pendulab.plants import get_plant
 from pendulab.sim.batch import monte_carlo
 from pendulab.study import LocalExecutor, StudyError, store, sweep
 from pendulab.study.runs import Block, Setup, run_block
-from pendulab.study.sweeps import block_size, table
+from pendulab.study.sweeps import LANES, block_size, table
 
 K = np.array([[-44.72, 200.80, -49.77, 27.38]])  # thesis eq. 11.39
 DISTS = {"Mp": ("relative_uniform", 0.1, 0.0), "Beq": ("uniform", 3.0, 6.0)}
@@ -49,7 +49,7 @@ def test_every_layout_gives_the_runs_of_one_monte_carlo_call(sip) -> None:  # ty
 
 def test_default_block_is_whole_lanes_a_few_per_worker() -> None:
     assert block_size(1000, 2) == 128
-    assert block_size(10, 2) == 16
+    assert block_size(10, 2) == LANES == 32  # one block of the batch kernel's lanes
     assert block_size(10**7, 2) == 4096
 
 

@@ -1219,8 +1219,11 @@ _CALL = re.compile(r"^(\s*)_rhs_columns\(rhs_rows, RH, ALIVE, ZR, PR, nx, nu, nq
 _FRICTION_CALL = re.compile(r"_plant_rhs\(\s*rhs_rows,\s*")
 #: the rows of RH the rhs body's row-major offsets map to (Z[b, ou + k] → RH[(o_ut + k) * NB + b], ...)
 _COLUMNS = {"ox": ("RH", None), "ou": ("RH", "o_ut"), "ow": ("RH", "o_wt"), "od": ("RH", "o_dx")}
-#: lanes of the batch kernel (runs advanced together by one call in a Monte Carlo batch)
-BATCH_LANES = 16
+#: lanes of the batch kernel (runs advanced together by one call in a Monte Carlo batch): more lanes
+#: give the processor more independent work to overlap the divisions' latency with (SIP, plain
+#: kernel, one process: 16 lanes 34.5, 32 lanes 30.1 ns a run-step); monte_carlo's default block
+#: and study.sweeps.LANES are this number (a test checks it)
+BATCH_LANES = 32
 _KERNELS: dict[tuple[str, str, bool, int, bool], Any] = {}
 
 

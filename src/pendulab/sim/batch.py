@@ -113,7 +113,7 @@ def monte_carlo(
     t_final: float,
     seed: int = 0,
     keep_states: bool = False,
-    block: int = 16,
+    block: int = 32,
     workers: int | None = None,
     progress: bool | None = None,
     cancel: threading.Event | None = None,
@@ -134,7 +134,8 @@ def monte_carlo(
         any gains and limits.  Each run takes its own law's automatic sub-steps (runs with the same
         count advance together), so it equals that law's own Simulator run.
     block : runs advanced in lockstep by one kernel call (their independent arithmetic overlaps
-        in the processor: ~0.09 µs per run-step in blocks of 16, ~0.12 µs one run at a time).
+        in the processor: on the SIP ~0.03 µs a run-step in blocks of 32, the batch kernel's lanes
+        — a smaller block is padded to them —, ~0.07 µs one run at a time).
     workers : threads (the kernel releases the GIL); default one per available core.
     cancel : a ``threading.Event``; setting it (from any thread) stops the batch within ~0.1 s and
         raises :class:`~pendulab.errors.Cancelled`.  Ctrl-C does the same and raises

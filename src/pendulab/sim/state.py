@@ -1,10 +1,10 @@
 """The packed state of a block of runs: the arrays the compiled kernel reads and writes.
 
 A :class:`RunState` holds every per-run number a run changes while it advances, for a block of
-``n_runs`` runs sharing one set-up (one run for a :class:`~pendulab.sim.engine.Simulator`, 16 lanes
-at a time in a Monte Carlo batch), as four arrays.  The three the kernel's inner loops read are laid
-out across runs — the run index innermost, one column per run — so that the kernel's loops over
-the runs run over consecutive memory and vectorize:
+``n_runs`` runs sharing one set-up (one run for a :class:`~pendulab.sim.engine.Simulator`,
+``BATCH_LANES`` = 32 at a time in a Monte Carlo batch), as four arrays.  The three the kernel's
+inner loops read are laid out across runs — the run index innermost, one column per run — so
+that the kernel's loops over the runs run over consecutive memory and vectorize:
 
 ``P``    (n_p, n_runs) plant parameters followed by their derived subexpressions (``derive(p)``);
 ``S``    (n_s, n_runs) float state, rows of named blocks (:data:`S_BLOCKS`): ``x`` plant state,

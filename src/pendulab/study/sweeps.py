@@ -26,8 +26,9 @@ from . import store
 from .executors import Executor, LocalExecutor, run_study
 from .runs import Setup, blocks, gather, run_block
 
-#: runs per block: a multiple of the batch kernel's lanes; a few blocks per worker balance the load
-LANES = 16
+#: runs per block: a multiple of the batch kernel's lanes (sim._kernel.BATCH_LANES; a test checks
+#: it); a few blocks per worker balance the load
+LANES = 32
 MAX_BLOCK = 4096
 
 
