@@ -29,7 +29,7 @@ from pendulab.errors import (
     did_you_mean,
 )
 from pendulab.sim.engine import LawBatch, Simulator, steps_for
-from pendulab.sim.state import STATUS_NAMES, STATUS_RUNNING
+from pendulab.sim.state import STATUS_NAMES
 from pendulab.sim.trajectory import Trajectory
 
 Distribution = tuple[str, float, float] | Callable[[np.random.Generator, int], np.ndarray]
@@ -241,18 +241,7 @@ def monte_carlo(
         if stop.is_set():
             return 0
         nb = int(idx.size)
-        state = proto.state.repeat(nb, P[idx])
-        if law_set is not None:
-            law_set.put(state, idx)
-        if X0s is not None:  # each run from its own x0: as a Simulator built with it
-            for key in ("x", "ym"):
-                state.block(key)[...] = X0s[idx]
-            state.block("peak")[...] = np.abs(X0s[idx])
-            state.n_events[:] = 0
-            state.status[:] = STATUS_RUNNING
-            state.beyond[...] = 0
-            for r in range(nb):
-                proto.initial_limits(state, r, X0s[idx[r]])
+        state = proto.block_state(P[idx], laws=law_set, idx=idx, x0=None if X0s is None else X0s[idx])
         if n_noise:
             draws = [np.random.default_rng(run_seeds[i]).standard_normal((n_noise, nx)) for i in idx]
             noise = np.stack(draws)

@@ -473,6 +473,31 @@ class Simulator:
         """Width of each record column (:data:`REC_KEYS`, in order) of a kernel record row."""
         return dict(zip(REC_KEYS, self._widths()))
 
+    def block_state(
+        self,
+        P: np.ndarray,
+        *,
+        laws: LawBatch | None = None,
+        idx: np.ndarray | None = None,
+        x0: np.ndarray | None = None,
+    ) -> RunState:
+        """A block of runs of this set-up for :meth:`run_block`: parameter rows ``P`` (n_runs,
+        n_p), run r with law ``idx[r]`` of ``laws`` (:meth:`realize_laws`), and with ``x0[r]``
+        (n_runs, n_x) as its initial state, as a Simulator built with it would start."""
+        state = self.state.repeat(P.shape[0], P)
+        if laws is not None:
+            laws.put(state, slice(None) if idx is None else idx)
+        if x0 is not None:
+            for key in ("x", "ym"):
+                state.block(key)[...] = x0
+            state.block("peak")[...] = np.abs(x0)
+            state.n_events[:] = 0
+            state.status[:] = STATUS_RUNNING
+            state.beyond[...] = 0
+            for r in range(P.shape[0]):
+                self.initial_limits(state, r, x0[r])
+        return state
+
     def run_block(
         self,
         state: RunState,

@@ -145,7 +145,6 @@ def run_map_block(setup: MapSetup, block: MapBlock, cancel: threading.Event | No
     from ..errors import Cancelled
     from ..sim._kernel import BATCH_LANES
     from ..sim.engine import steps_for
-    from ..sim.state import STATUS_RUNNING
 
     flat = block.points
     n = flat.size
@@ -182,18 +181,7 @@ def run_map_block(setup: MapSetup, block: MapBlock, cancel: threading.Event | No
                 raise Cancelled("the map was cancelled")
             idx = same[a:a + BATCH_LANES]
             k = idx.size
-            state = sim.state.repeat(k, P[idx])
-            if law_set is not None:
-                law_set.put(state, idx)
-            if x0 is not None:  # each run from its own x0: as a Simulator built with it
-                for key in ("x", "ym"):
-                    state.block(key)[...] = x0[idx]
-                state.block("peak")[...] = np.abs(x0[idx])
-                state.n_events[:] = 0
-                state.status[:] = STATUS_RUNNING
-                state.beyond[...] = 0
-                for r in range(k):
-                    sim.initial_limits(state, r, x0[idx[r]])
+            state = sim.block_state(P[idx], laws=law_set, idx=idx, x0=None if x0 is None else x0[idx])
             noise = np.zeros((k, sim.noise_rows(N), sim.n_x))  # none: a map refuses noise
             if n_head:
                 sim.run_block(state, noise[:, :0], np.empty((k, 0, width)), n_head, substeps=int(n_sub))
